@@ -1,0 +1,67 @@
+#include "distribution.h"
+
+#include "fmath.h"
+#include "mat3.h"
+
+/* Determinant of the 3x3 matrix of rows r0, r1, r2. */
+static float det3(const float r0[3], const float r1[3], const float r2[3])
+{
+    return r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0]) +
+           r0[2] * (r1[0] * r2[1] - r1[1] * r2[0]);
+}
+
+bool distribution_build(const struct robot_model *model, const struct kin_trig *trig,
+                        struct distribution_map *map)
+{
+    for (unsigned chain = 0; chain < 2; chain++) {
+        float g_inv[3][3];
+        kin_inverse_jacobian(model, trig, chain, g_inv);
+        for (int col = 0; col < 3; col++) {
+            map->g_a[2 * chain][col] = g_inv[KIN_THETA][col];
+            map->g_a[2 * chain + 1][col] = g_inv[KIN_PHI][col];
+        }
+    }
+    float gram[3][3];
+    for (int a = 0; a < 3; a++) {
+        for (int b = a; b < 3; b++) {
+            float sum = 0.0f;
+            for (int k = 0; k < DISTRIBUTION_NMOTOR; k++) {
+                sum += map->g_a[k][a] * map->g_a[k][b];
+            }
+            gram[a][b] = sum;
+        }
+    }
+    if (!mat3_sym_inverse(gram, map->gram_inv)) {
+        return false;
+    }
+    /*
+     * n is orthogonal to the three columns of G_a: the 4-D generalized cross
+     * product, n_k = (-1)^k det(G_a without row k).
+     */
+    const float(*g)[3] = (const float(*)[3])map->g_a;
+    float n[DISTRIBUTION_NMOTOR];
+    n[0] = det3(g[1], g[2], g[3]);
+    n[1] = -det3(g[0], g[2], g[3]);
+    n[2] = det3(g[0], g[1], g[3]);
+    n[3] = -det3(g[0], g[1], g[2]);
+    const float norm = fmath_sqrtf(n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]);
+    if (!(norm > 0.0f) || !fmath_isfinitef(norm)) {
+        return false;
+    }
+    /* The cross product's own orientation is continuous in phi; keep it. */
+    const float k = 1.0f / norm;
+    for (int i = 0; i < DISTRIBUTION_NMOTOR; i++) {
+        map->null_dir[i] = n[i] * k;
+    }
+    return true;
+}
+
+void distribution_apply(const struct distribution_map *map, const float t[3], float null_coeff_nm,
+                        float tau_nm[DISTRIBUTION_NMOTOR])
+{
+    float y[3];
+    mat3_mul_vec(map->gram_inv, t, y);
+    for (int k = 0; k < DISTRIBUTION_NMOTOR; k++) {
+        tau_nm[k] = vec3_dot(map->g_a[k], y) + null_coeff_nm * map->null_dir[k];
+    }
+}

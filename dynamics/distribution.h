@@ -1,0 +1,58 @@
+/*
+ * Distribution of the operational force T onto the four driven joints.
+ *
+ * Driven joints, in this order: drive 1, steer 1, drive 2, steer 2 (wheel 3
+ * is passive). The actuation map G_a (4x3) has as rows the theta and phi rows
+ * of chains 1 and 2's inverse Jacobians, so T = G_a^T tau. G_a has full rank
+ * at every steering angle (smallest singular value above 3 for the default
+ * robot, tests-host/test_distribution.c), which leaves a one-dimensional null
+ * space: tau = tau_min + k n with G_a^T n = 0, |n| = 1.
+ *
+ * Choice (docs/model.md): tau_min = G_a (G_a^T G_a)^-1 T, the minimum-norm
+ * torque vector, bounded by |T| / sigma_min; callers may add k n to shape the
+ * internal force between the two driven casters without changing T.
+ */
+#ifndef OMNICASTER_DISTRIBUTION_H
+#define OMNICASTER_DISTRIBUTION_H
+
+#include <stdbool.h>
+
+#include "kinematics.h"
+#include "robot.h"
+
+#define DISTRIBUTION_NMOTOR 4
+
+/** Index of a driven joint in tau. */
+enum distribution_motor {
+    DISTRIBUTION_DRIVE1 = 0,
+    DISTRIBUTION_STEER1 = 1,
+    DISTRIBUTION_DRIVE2 = 2,
+    DISTRIBUTION_STEER2 = 3,
+};
+
+/** The actuation map at one configuration. */
+struct distribution_map {
+    float g_a[DISTRIBUTION_NMOTOR][3];   /**< joint rate of each motor per unit nu */
+    float gram_inv[3][3];                /**< (G_a^T G_a)^-1 */
+    float null_dir[DISTRIBUTION_NMOTOR]; /**< unit vector n with G_a^T n = 0 */
+};
+
+/**
+ * Build the map at steering angles @p trig.
+ * @return false for non-finite input (the map is then unusable).
+ * Context: ISR-safe.
+ */
+bool distribution_build(const struct robot_model *model, const struct kin_trig *trig,
+                        struct distribution_map *map);
+
+/**
+ * tau = G_a (G_a^T G_a)^-1 t + null_coeff_nm * n.
+ * @param t             operational force (N, N, N m)
+ * @param null_coeff_nm internal-force component along n (N m); 0 = minimum norm
+ * @param tau_nm        joint torques in distribution_motor order
+ * Context: ISR-safe.
+ */
+void distribution_apply(const struct distribution_map *map, const float t[3], float null_coeff_nm,
+                        float tau_nm[DISTRIBUTION_NMOTOR]);
+
+#endif /* OMNICASTER_DISTRIBUTION_H */

@@ -1,0 +1,397 @@
+/* Freestanding float32 math for the control step; see fmath.h for the
+ * contract of each function.
+ *
+ * Bit-identical results on the Cortex-M4F and on the x86-64 host rest on:
+ * float32 arithmetic only, every operation rounded to nearest (no FMA
+ * contraction, no excess precision, no reassociation), and no libm. The
+ * guards below refuse the build options that would silently break that. The
+ * one that cannot be detected is -ffp-contract: build with -ffp-contract=off
+ * (the default for GCC in -std=c11 mode, but say it anyway).
+ */
+#include "fmath.h"
+
+#include <stdint.h>
+
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "fmath.c needs IEEE-754 semantics: do not build it with -ffast-math or -ffinite-math-only"
+#endif
+#if defined(__FLT_EVAL_METHOD__) && __FLT_EVAL_METHOD__ != 0
+#error "fmath.c needs float expressions evaluated in float (FLT_EVAL_METHOD == 0)"
+#endif
+#if defined(__GNUC__) && !defined(__NO_MATH_ERRNO__)
+#error "fmath.c needs -fno-math-errno, or __builtin_sqrtf may call libm sqrtf"
+#endif
+
+/* Bit access through a union, which C11 defines (6.5.2.3, footnote 95). */
+union fmath_bits {
+    float f;
+    uint32_t u;
+};
+
+#define FMATH_SIGN_MASK 0x80000000u
+#define FMATH_EXP_MASK  0x7F800000u
+#define FMATH_INF_BITS  0x7F800000u
+
+static inline uint32_t bits_of(float x)
+{
+    union fmath_bits b;
+    b.f = x;
+    return b.u;
+}
+
+static inline float float_of(uint32_t u)
+{
+    union fmath_bits b;
+    b.u = u;
+    return b.f;
+}
+
+/* Adding 1.5 * 2^23 moves |v| < 2^22 to where the float spacing is exactly
+ * 1, so the addition rounds v to the nearest integer (ties to even) and the
+ * low mantissa bits of the sum hold that integer in two's complement. */
+#define FMATH_ROUND_MAGIC 12582912.0f
+
+/* Cody-Waite split of pi/2: PIO2_1 has 8 significant bits and PIO2_2 has 7,
+ * so k * PIO2_1 and k * PIO2_2 are exact for |k| < 2^16; the sum of the
+ * three parts is pi/2 to within 5.4e-15. The 2*pi split for fmath_wrap_pi
+ * is the same three parts times 4 (exact). */
+#define FMATH_PIO2_1      1.5703125f           /* 0x1.92p+0 */
+#define FMATH_PIO2_2      4.84466552734375e-4f /* 0x1.fcp-12 */
+#define FMATH_PIO2_3      -6.397578431e-7f     /* -0x1.5777a6p-21 */
+#define FMATH_TWO_OVER_PI 6.366197467e-1f      /* 0x1.45f306p-1 */
+
+/* Nearest float to pi, pi/2, 2*pi, and the remainders (value - float). */
+#define FMATH_PI_HI      3.141592741e+0f  /* 0x1.921fb6p+1 */
+#define FMATH_PI_LO      -8.742277657e-8f /* -0x1.777a5cp-24 */
+#define FMATH_PIO2_HI    1.570796371e+0f  /* 0x1.921fb6p+0 */
+#define FMATH_PIO2_LO    -4.371138829e-8f /* -0x1.777a5cp-25 */
+#define FMATH_TWO_PI_HI  6.283185482e+0f  /* 0x1.921fb6p+2 */
+#define FMATH_TWO_PI_LO  -1.748455531e-7f /* -0x1.777a5cp-23 */
+#define FMATH_INV_TWO_PI 1.591549367e-1f  /* 0x1.45f306p-3 */
+
+/* End of the documented sin/cos domain; the pi/2 reduction stays exact up
+ * to 1.03e5 (|k| < 2^16). */
+#define FMATH_TRIG_MAX_RAD 1.0e5f
+/* The sin/cos polynomials are fitted on |r| <= 0.8: pi/4 plus the 0.0071
+ * (measured) by which a rounded k can overshoot inside the domain. */
+#define FMATH_TRIG_R_MAX 0.8f
+/* Below 2^24 the 2*pi reduction is off by less than a turn, which the
+ * correction in fmath_wrap_pi handles; above, the float spacing is 2 rad
+ * or more anyway. */
+#define FMATH_WRAP_MAX_RAD 16777216.0f
+
+/* sin(r) ~ r + r^3 (S1 + S2 r^2 + S3 r^4), minimax for relative error on
+ * |r| <= 0.8: 4.4e-9 before rounding. */
+#define FMATH_SIN_S1 -1.666665375e-1f
+#define FMATH_SIN_S2 8.332070895e-3f
+#define FMATH_SIN_S3 -1.950306905e-4f
+/* cos(r) ~ 1 - r^2/2 + r^4 (C1 + C2 r^2 + C3 r^4), minimax for absolute
+ * error on |r| <= 0.8: 1.4e-10 before rounding. */
+#define FMATH_COS_C1 4.166664183e-2f
+#define FMATH_COS_C2 -1.388719422e-3f
+#define FMATH_COS_C3 2.441919605e-5f
+
+/* atan(t) ~ t + t^3 (A0 + A1 t^2 + ... + A8 t^16), minimax for absolute
+ * error on 0 <= t <= 1: 1.1e-9 before rounding, 5.6e-9 with these float
+ * coefficients. */
+#define FMATH_ATAN_A0 -3.333326280e-1f
+#define FMATH_ATAN_A1 1.999762058e-1f
+#define FMATH_ATAN_A2 -1.425546259e-1f
+#define FMATH_ATAN_A3 1.091027483e-1f
+#define FMATH_ATAN_A4 -8.289749920e-2f
+#define FMATH_ATAN_A5 5.612718686e-2f
+#define FMATH_ATAN_A6 -2.944635786e-2f
+#define FMATH_ATAN_A7 1.002555154e-2f
+#define FMATH_ATAN_A8 -1.602414530e-3f
+
+/* hypot scaling: inside [2^-50, 2^50] squares neither overflow nor lose
+ * bits to underflow that matter; outside, scale by a power of two (exact). */
+#define FMATH_HYPOT_BIG       0x1p50f
+#define FMATH_HYPOT_SMALL     0x1p-50f
+#define FMATH_HYPOT_DOWN      0x1p-80f
+#define FMATH_HYPOT_UNDO_DOWN 0x1p80f
+#define FMATH_HYPOT_UP        0x1p100f
+#define FMATH_HYPOT_UNDO_UP   0x1p-100f
+
+float fmath_absf(float x)
+{
+    return __builtin_fabsf(x);
+}
+
+float fmath_minf(float a, float b)
+{
+    if (a != a) {
+        return a;
+    }
+    return (a < b) ? a : b; /* b is NaN: a < b is false, NaN returned */
+}
+
+float fmath_maxf(float a, float b)
+{
+    if (a != a) {
+        return a;
+    }
+    return (a > b) ? a : b;
+}
+
+float fmath_clampf(float x, float lo, float hi)
+{
+    /* Written so that a NaN x fails both tests and comes out unchanged. */
+    if (x < lo) {
+        return lo;
+    }
+    if (x > hi) {
+        return hi;
+    }
+    return x;
+}
+
+bool fmath_isfinitef(float x)
+{
+    return (bits_of(x) & FMATH_EXP_MASK) != FMATH_EXP_MASK;
+}
+
+float fmath_sqrtf(float x)
+{
+    /* vsqrt.f32 / sqrtss: correctly rounded, NaN for x < 0. */
+    return __builtin_sqrtf(x);
+}
+
+/* Writes x - k*pi/2 as r + r_lo (|r| <= 0.8, |r_lo| about half an ulp of
+ * r) and returns k mod 4. Inside the domain the roundings are k * PIO2_3
+ * (at most 1.9e-9) and the last subtraction, whose error r_lo recovers
+ * (Fast2Sum: exact when |head| >= |k * PIO2_3|, an estimate otherwise; the
+ * measured bounds cover both); the polynomials add r_lo to first order. */
+static inline uint32_t reduce_pio2(float x, float *r_out, float *r_lo_out)
+{
+    float biased = x * FMATH_TWO_OVER_PI + FMATH_ROUND_MAGIC;
+    float k = biased - FMATH_ROUND_MAGIC;
+    float head = (x - k * FMATH_PIO2_1) - k * FMATH_PIO2_2;
+    float k_pio2_3 = k * FMATH_PIO2_3;
+    float r = head - k_pio2_3;
+    float r_lo = (head - r) - k_pio2_3;
+
+    if (fmath_absf(x) > FMATH_TRIG_MAX_RAD) {
+        /* k is no longer exact here: keep r where the polynomials stay in
+         * [-1, 1]. A NaN r (from x = +-Inf) passes through the clamp. */
+        r = fmath_clampf(r, -FMATH_TRIG_R_MAX, FMATH_TRIG_R_MAX);
+        r_lo = 0.0f;
+    }
+    *r_out = r;
+    *r_lo_out = r_lo;
+    return bits_of(biased) & 3u;
+}
+
+/* sin(r + r_lo) ~ sin(r) + r_lo, dropping r_lo * (cos(r) - 1): under 0.2 ulp. */
+static float sin_poly(float r, float r_lo)
+{
+    float r2 = r * r;
+    return r + (r_lo + (r * r2) * (FMATH_SIN_S1 + r2 * (FMATH_SIN_S2 + r2 * FMATH_SIN_S3)));
+}
+
+/* cos(r + r_lo) ~ cos(r) - r * r_lo. The subtracted term is positive
+ * (|r_lo| is far below |r| / 2), so the result never rounds above 1. */
+static float cos_poly(float r, float r_lo)
+{
+    float r2 = r * r;
+    return 1.0f -
+           (r * r_lo + r2 * (0.5f - r2 * (FMATH_COS_C1 + r2 * (FMATH_COS_C2 + r2 * FMATH_COS_C3))));
+}
+
+void fmath_sincosf(float x_rad, float *sin_out, float *cos_out)
+{
+    if (x_rad == 0.0f) {
+        /* sin(-0) is -0, but the polynomial adds a +0 term to it. */
+        *sin_out = x_rad;
+        *cos_out = 1.0f;
+        return;
+    }
+    float r;
+    float r_lo;
+    uint32_t quadrant = reduce_pio2(x_rad, &r, &r_lo);
+    float s = sin_poly(r, r_lo);
+    float c = cos_poly(r, r_lo);
+
+    /* Quadrant q turns (sin r, cos r) by q quarter turns:
+     * q=0 (s, c), q=1 (c, -s), q=2 (-s, -c), q=3 (-c, s). */
+    float sin_v = ((quadrant & 1u) != 0u) ? c : s;
+    float cos_v = ((quadrant & 1u) != 0u) ? s : c;
+    if ((quadrant & 2u) != 0u) {
+        sin_v = -sin_v;
+    }
+    if (((quadrant + 1u) & 2u) != 0u) {
+        cos_v = -cos_v;
+    }
+    *sin_out = sin_v;
+    *cos_out = cos_v;
+}
+
+float fmath_sinf(float x_rad)
+{
+    if (x_rad == 0.0f) {
+        return x_rad; /* keeps the sign of -0, as in fmath_sincosf */
+    }
+    float r;
+    float r_lo;
+    uint32_t quadrant = reduce_pio2(x_rad, &r, &r_lo);
+    float v = ((quadrant & 1u) != 0u) ? cos_poly(r, r_lo) : sin_poly(r, r_lo);
+    return ((quadrant & 2u) != 0u) ? -v : v;
+}
+
+float fmath_cosf(float x_rad)
+{
+    float r;
+    float r_lo;
+    uint32_t quadrant = reduce_pio2(x_rad, &r, &r_lo);
+    float v = ((quadrant & 1u) != 0u) ? sin_poly(r, r_lo) : cos_poly(r, r_lo);
+    return (((quadrant + 1u) & 2u) != 0u) ? -v : v;
+}
+
+static float atan_tail(float t)
+{
+    float t2 = t * t;
+    float p = FMATH_ATAN_A7 + t2 * FMATH_ATAN_A8;
+    p = FMATH_ATAN_A6 + t2 * p;
+    p = FMATH_ATAN_A5 + t2 * p;
+    p = FMATH_ATAN_A4 + t2 * p;
+    p = FMATH_ATAN_A3 + t2 * p;
+    p = FMATH_ATAN_A2 + t2 * p;
+    p = FMATH_ATAN_A1 + t2 * p;
+    p = FMATH_ATAN_A0 + t2 * p;
+    return t * (t2 * p);
+}
+
+float fmath_atan2f(float y, float x)
+{
+    float ax = fmath_absf(x);
+    float ay = fmath_absf(y);
+    /* Steep: |angle| in (pi/4, 3pi/4), use atan(|x|/|y|) reflected about
+     * pi/2, so the quotient t is always in [0, 1]. */
+    bool steep = ay > ax;
+    float num = steep ? ax : ay;
+    float den = steep ? ay : ax;
+
+    if (den == 0.0f) {
+        /* Both zero (returns y, a signed zero) or y NaN with x zero. */
+        return y;
+    }
+    /* NaN if either input is NaN or both are infinite. */
+    float t = num / den;
+    float tail = atan_tail(t);
+
+    /* |angle| = base + t + tail or base - (t + tail). */
+    float base_hi = 0.0f;
+    float base_lo = 0.0f;
+    bool subtract = false;
+    if (steep) {
+        base_hi = FMATH_PIO2_HI;
+        base_lo = FMATH_PIO2_LO;
+        subtract = !(x < 0.0f);
+    } else if (x < 0.0f) {
+        base_hi = FMATH_PI_HI;
+        base_lo = FMATH_PI_LO;
+        subtract = true;
+    }
+    if (subtract) {
+        t = -t;
+        tail = -tail;
+    }
+    /* Fast2Sum: |base_hi| >= |t| (or base_hi == 0), so hi + lo is exactly
+     * base_hi + t and the sum is rounded once, at the end. */
+    float hi = base_hi + t;
+    float lo = t - (hi - base_hi);
+    float angle = hi + (lo + (tail + base_lo));
+
+    return ((bits_of(y) & FMATH_SIGN_MASK) != 0u) ? -angle : angle;
+}
+
+float fmath_wrap_pi(float angle_rad)
+{
+    if (angle_rad >= -FMATH_PI_HI && angle_rad < FMATH_PI_HI) {
+        return angle_rad;
+    }
+    if (!(fmath_absf(angle_rad) < FMATH_WRAP_MAX_RAD)) {
+        /* 0 for a huge finite angle, which has no phase left at float
+         * resolution; NaN for +-Inf and NaN. */
+        return angle_rad - angle_rad;
+    }
+    /* angle - k*2*pi with the pi/2 split times 4 (exact): k * TWO_PI_1 and
+     * k * TWO_PI_2 are exact for |k| < 2^16, i.e. |angle| < 4.1e5. */
+    float k = (angle_rad * FMATH_INV_TWO_PI + FMATH_ROUND_MAGIC) - FMATH_ROUND_MAGIC;
+    float head = (angle_rad - k * (4.0f * FMATH_PIO2_1)) - k * (4.0f * FMATH_PIO2_2);
+    float k_two_pi_3 = k * (4.0f * FMATH_PIO2_3);
+    float r = head - k_two_pi_3;
+
+    /* k, rounded from angle / (2*pi), can be one turn off near +-pi. Take
+     * the extra turn from head (exact, Sterbenz) so r is rounded once. */
+    if (r >= FMATH_PI_HI) {
+        r = (head - FMATH_TWO_PI_HI) - (k_two_pi_3 + FMATH_TWO_PI_LO);
+    } else if (r < -FMATH_PI_HI) {
+        r = (head + FMATH_TWO_PI_HI) - (k_two_pi_3 - FMATH_TWO_PI_LO);
+    }
+    /* Beyond 4.1e5 rad the inexact products can leave r just outside
+     * (+-15041082 does), and a true angle less than 3.2e-8 below pi would
+     * round to the float pi (no float up to 4e5 does). The float -pi is
+     * the nearest value in range in both cases. */
+    if (r >= FMATH_PI_HI || r < -FMATH_PI_HI) {
+        r = -FMATH_PI_HI;
+    }
+    return r;
+}
+
+float fmath_hypotf(float x, float y)
+{
+    float ax = fmath_absf(x);
+    float ay = fmath_absf(y);
+
+    if (bits_of(ax) == FMATH_INF_BITS || bits_of(ay) == FMATH_INF_BITS) {
+        return float_of(FMATH_INF_BITS); /* even if the other one is NaN */
+    }
+    float big = (ax > ay) ? ax : ay;
+    float undo = 1.0f;
+    if (big > FMATH_HYPOT_BIG) {
+        ax *= FMATH_HYPOT_DOWN;
+        ay *= FMATH_HYPOT_DOWN;
+        undo = FMATH_HYPOT_UNDO_DOWN;
+    } else if (big < FMATH_HYPOT_SMALL) {
+        ax *= FMATH_HYPOT_UP;
+        ay *= FMATH_HYPOT_UP;
+        undo = FMATH_HYPOT_UNDO_UP;
+    }
+    return __builtin_sqrtf(ax * ax + ay * ay) * undo;
+}
+
+/* e^x for |x| <= 20: x = k ln2 + r with |r| <= ln2 / 2, e^r by its Taylor
+ * series to r^7 (truncation below 2e-9 relative), then 2^k through the
+ * exponent bits. */
+static float exp_limited(float x)
+{
+    const float k_f = (x * 1.442695041f + FMATH_ROUND_MAGIC) - FMATH_ROUND_MAGIC;
+    const float r = (x - k_f * 6.93145752e-1f) - k_f * 1.42860677e-6f;
+    float p = 1.0f + r * (1.0f / 7.0f);
+    p = 1.0f + r * p * (1.0f / 6.0f);
+    p = 1.0f + r * p * (1.0f / 5.0f);
+    p = 1.0f + r * p * (1.0f / 4.0f);
+    p = 1.0f + r * p * (1.0f / 3.0f);
+    p = 1.0f + r * p * (1.0f / 2.0f);
+    p = 1.0f + r * p;
+    const int32_t k = (int32_t)k_f;
+    return p * float_of((uint32_t)(127 + k) << 23);
+}
+
+float fmath_tanhf(float x)
+{
+    const float a = fmath_absf(x);
+    float t;
+    if (!(a == a)) {
+        return x; /* NaN */
+    }
+    if (a < 0.004f) {
+        t = a - a * a * a * (1.0f / 3.0f); /* next term 2a^5/15 < 1.4e-13 */
+    } else if (a < 9.0f) {
+        t = 1.0f - 2.0f / (exp_limited(2.0f * a) + 1.0f);
+    } else {
+        t = 1.0f; /* tanh(9) = 1 - 3e-8, below half an ulp of 1 */
+    }
+    return x < 0.0f ? -t : t;
+}

@@ -1,0 +1,113 @@
+/* Freestanding float32 math for the control step.
+ *
+ * float32 only, no libm, no tables, no loops, no recursion, no allocation,
+ * no state: every function is ISR-safe and reentrant. The same inputs give
+ * bit-identical outputs on the Cortex-M4F and the x86-64 host provided
+ * that fmath.c is built with -ffp-contract=off and -fno-math-errno and
+ * without -ffast-math (it refuses to build with fast-math or without
+ * -fno-math-errno; contraction cannot be detected), and that the FPU runs
+ * in its reset mode: round to nearest, subnormals not flushed. The one
+ * exception is the sign and payload of a NaN result, which differ between
+ * the two FPUs.
+ *
+ * Error figures are measured against double-precision libm, over every
+ * float where it says so (development sweeps) and on at least 1e6 points
+ * per function in tests-host/test_fmath.c, which asserts the bounds. "ulp"
+ * is the distance in floats from the correctly rounded result.
+ */
+#ifndef FMATH_H
+#define FMATH_H
+
+#include <stdbool.h>
+
+/* Absolute value.
+ * x: any float. Returns |x|, clearing the sign of -0 and of NaN. Exact.
+ * ISR-safe. */
+float fmath_absf(float x);
+
+/* Smaller of a and b.
+ * a, b: any float. Returns the smaller; NaN if either is NaN; for equal
+ * arguments (including -0 and +0) returns b. Exact. ISR-safe. */
+float fmath_minf(float a, float b);
+
+/* Larger of a and b.
+ * a, b: any float. Returns the larger; NaN if either is NaN; for equal
+ * arguments (including -0 and +0) returns b. Exact. ISR-safe. */
+float fmath_maxf(float a, float b);
+
+/* x limited to [lo, hi].
+ * x: any float; lo, hi: bounds, lo <= hi required (not checked).
+ * Returns lo if x < lo, hi if x > hi, else x; a NaN x is returned as NaN.
+ * Exact. ISR-safe. */
+float fmath_clampf(float x, float lo, float hi);
+
+/* Whether x is neither infinite nor NaN.
+ * x: any float. Tests the exponent bits, so it holds whatever the
+ * floating-point options. ISR-safe. */
+bool fmath_isfinitef(float x);
+
+/* Square root.
+ * x: any float. Returns sqrt(x) correctly rounded (one vsqrt.f32 / sqrtss),
+ * -0 for -0, +Inf for +Inf, NaN for x < 0 and for NaN. ISR-safe. */
+float fmath_sqrtf(float x);
+
+/* Sine and cosine of one angle, sharing the range reduction.
+ * x_rad: angle [rad]. sin_out, cos_out: where the results go, not NULL.
+ * Domain of the bound: |x_rad| <= 1e5. There, measured over every float:
+ * each result is within 1 ulp of the correctly rounded value wherever
+ * |result| >= 1/32, and everywhere for |x_rad| <= pi/4; where |result| <
+ * 1/32 and |x_rad| > pi/4 (near a zero of sin or cos) the absolute error is
+ * below 4e-14 * |x_rad|, at most 3.1e-9 (the reduction by pi/2 is that
+ * accurate in absolute terms, not relative to a small result).
+ * sin(-x) == -sin(x) and cos(-x) == cos(x) bit for bit; sin(+-0) = +-0.
+ * Beyond 1e5 the results are finite and in [-1, 1] but carry no accuracy
+ * claim. +-Inf and NaN give NaN. About 70 Cortex-M4 instructions, no
+ * loops. ISR-safe. */
+void fmath_sincosf(float x_rad, float *sin_out, float *cos_out);
+
+/* Sine. Same domain, error and special cases as fmath_sincosf, and the
+ * same bits as its sin_out. x_rad: angle [rad]. ISR-safe. */
+float fmath_sinf(float x_rad);
+
+/* Cosine. Same domain, error and special cases as fmath_sincosf, and the
+ * same bits as its cos_out. x_rad: angle [rad]. ISR-safe. */
+float fmath_cosf(float x_rad);
+
+/* Angle of the vector (x, y) from the +x axis.
+ * y, x: vector components, any finite or infinite values, any scale.
+ * Returns the angle [rad] in [-pi, pi] with absolute error at most 2e-7 rad
+ * (measured maximum 1.7e-7 over 2e8 random pairs and over every float t
+ * in [0, 1] as (t, +-1) and (1, +-t); up to 1.2e-7 of that is rounding a
+ * result near pi to float). Follows C atan2 for signed
+ * zeros on the axes (atan2(-0, -1) = -pi), except that (+-0, +-0) returns
+ * y, a zero, never +-pi. Returns NaN if either input is NaN, or if both are
+ * infinite (C gives an odd multiple of pi/4). ISR-safe. */
+float fmath_atan2f(float y, float x);
+
+/* Angle wrapped into [-pi, pi), where pi is the float 3.14159274.
+ * angle_rad: angle [rad]. Inputs already in the interval come back
+ * unchanged. Measured over every float: for |angle_rad| <= 4e5 the result
+ * is congruent to angle_rad modulo 2*pi within 1.4e-7 rad (about half a
+ * float step near pi; measured 1.32e-7); up to 2^24 (1.7e7) within 0.501
+ * float steps of angle_rad (measured 0.5000023). Larger finite angles,
+ * whose float spacing is 2 rad or more and so hold no phase, return 0.
+ * +-Inf and NaN return NaN. ISR-safe. */
+float fmath_wrap_pi(float angle_rad);
+
+/* Length of the vector (x, y), sqrt(x^2 + y^2), without intermediate
+ * overflow or underflow.
+ * x, y: any float. Returns the length, within 1 ulp of the correctly
+ * rounded value (measured over 2e8 random pairs across the whole float
+ * range); +Inf if either input is infinite (even if the other is NaN), else
+ * NaN if either is NaN; +Inf otherwise only if the length exceeds the
+ * float range. ISR-safe. */
+float fmath_hypotf(float x, float y);
+
+/**
+ * Hyperbolic tangent, for smooth friction models. Absolute error at most
+ * 4e-7 (measured 1.1e-7 on [-20, 20], tests-host/test_fmath.c); exact 0, +-1
+ * beyond |x| >= 9; NaN in gives NaN out. Context: ISR-safe.
+ */
+float fmath_tanhf(float x);
+
+#endif /* FMATH_H */

@@ -1,0 +1,102 @@
+/*
+ * Singularity-free kinematics of the three caster chains.
+ *
+ * Chain i has joints (eta_i, theta_i, phi_i): absolute link heading, wheel
+ * spin, steering angle. nu = (vx, vy, w) is the body-frame velocity of C and
+ * the yaw rate. Per chain the forward Jacobian G_fwd (paper eqs. 12-14) maps
+ * joint rates to nu and the inverse Jacobian G_inv = G_fwd^-1 maps nu to
+ * joint rates; both depend on phi_i only and exist for every phi_i as long as
+ * r > 0 and d > 0 (det G_fwd = -r d). See docs/model.md for the derivation
+ * and for the paper's misprinted entry that these closed forms correct.
+ */
+#ifndef OMNICASTER_KINEMATICS_H
+#define OMNICASTER_KINEMATICS_H
+
+#include <stdbool.h>
+
+#include "robot.h"
+
+/** Joint index inside a chain. */
+enum kin_joint { KIN_ETA = 0, KIN_THETA = 1, KIN_PHI = 2 };
+
+/** Sines and cosines of the three steering angles, computed once per step. */
+struct kin_trig {
+    float sin_phi[ROBOT_NCHAIN];
+    float cos_phi[ROBOT_NCHAIN];
+};
+
+/**
+ * Fill @p trig from the steering angles @p phi_rad (any real value; accuracy
+ * per fmath_sincosf()). Context: ISR-safe.
+ */
+void kin_trig_from_phi(struct kin_trig *trig, const float phi_rad[ROBOT_NCHAIN]);
+
+/**
+ * Forward Jacobian of chain @p chain (0..2): nu = g (eta_dot, theta_dot, phi_dot).
+ * Rows are (vx, vy, w); columns the joints in kin_joint order. Units: m/rad
+ * in the first two rows, 1 in the last. Context: ISR-safe.
+ */
+void kin_forward_jacobian(const struct robot_model *model, const struct kin_trig *trig,
+                          unsigned chain, float g[3][3]);
+
+/**
+ * Derivative of kin_forward_jacobian() with respect to phi_chain (the only
+ * angle it depends on): the chain's Hessian plane dG_fwd/dphi. Context: ISR-safe.
+ */
+void kin_forward_jacobian_dphi(const struct robot_model *model, const struct kin_trig *trig,
+                               unsigned chain, float dg[3][3]);
+
+/**
+ * Inverse Jacobian of chain @p chain: (eta_dot, theta_dot, phi_dot) = g_inv nu.
+ * Rows in kin_joint order. Closed form, finite for every phi. Context: ISR-safe.
+ */
+void kin_inverse_jacobian(const struct robot_model *model, const struct kin_trig *trig,
+                          unsigned chain, float g_inv[3][3]);
+
+/**
+ * Derivative of kin_inverse_jacobian() with respect to phi_chain. Context: ISR-safe.
+ */
+void kin_inverse_jacobian_dphi(const struct robot_model *model, const struct kin_trig *trig,
+                               unsigned chain, float dg_inv[3][3]);
+
+/**
+ * Inverse kinematics of all nine joint rates.
+ * @param nu      body velocity (m/s, m/s, rad/s)
+ * @param rates   rates[chain][kin_joint] in rad/s
+ * Context: ISR-safe.
+ */
+void kin_inverse(const struct robot_model *model, const struct kin_trig *trig, const float nu[3],
+                 float rates[ROBOT_NCHAIN][3]);
+
+/**
+ * Second-order inverse kinematics: joint accelerations
+ * G_inv nu_dot + (dG_inv/dphi phi_dot) nu, in rad/s^2. The velocity enters
+ * through @p rates, as kin_inverse() returns them for nu. Context: ISR-safe.
+ */
+void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *trig,
+                       const float nu_dot[3], const float rates[ROBOT_NCHAIN][3],
+                       float accels[ROBOT_NCHAIN][3]);
+
+/**
+ * Forward kinematics from the six measured joint rates by least squares.
+ *
+ * Each measurement is scaled to a speed (r theta_dot_i and d phi_dot_i, m/s)
+ * so that both kinds weigh alike; the normal matrix is always invertible
+ * (no ICR is at distance d from all three axes), so this has no singular
+ * configuration.
+ * @param theta_dot_rad_s  measured wheel rates
+ * @param phi_dot_rad_s    measured steering rates
+ * @param nu               best-fit body velocity
+ * @param residual_m_s     if not NULL: 2-norm of the scaled residual, the
+ *                         slip / encoder-disagreement measure (0 when the six
+ *                         rates are consistent with a rigid rolling motion)
+ * @return false when the input is not finite (the normal matrix cannot be
+ *         inverted or the fit is not finite); @p nu and the residual are then
+ *         zeroed.
+ * Context: ISR-safe.
+ */
+bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig,
+                    const float theta_dot_rad_s[ROBOT_NCHAIN],
+                    const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s);
+
+#endif /* OMNICASTER_KINEMATICS_H */

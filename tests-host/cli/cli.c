@@ -1,0 +1,73 @@
+#include "cli.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "params_file.h"
+#include "textio.h"
+
+void cli_error(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("omnicaster: ", stderr);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+}
+
+bool cli_load_model(const char *path, bool wheel_dynamics, struct robot_params *params,
+                    struct robot_model *model)
+{
+    robot_params_default(params);
+    if (path != NULL) {
+        char err[256];
+        if (params_file_load(path, params, err, sizeof(err)) != 0) {
+            cli_error("%s", err);
+            return false;
+        }
+    }
+    if (robot_model_init(model, params, wheel_dynamics) != ROBOT_PARAMS_OK) {
+        cli_error("%s: parameters rejected", path != NULL ? path : "defaults");
+        return false;
+    }
+    return true;
+}
+
+bool cli_parse_model(const char *text, bool *wheel_dynamics)
+{
+    if (strcmp(text, "full") == 0) {
+        *wheel_dynamics = true;
+        return true;
+    }
+    if (strcmp(text, "platform") == 0) {
+        *wheel_dynamics = false;
+        return true;
+    }
+    return false;
+}
+
+bool cli_parse_number(const char *text, float *value)
+{
+    return textio_parse_float(text, value);
+}
+
+bool cli_parse_list(const char *text, float *values, int n)
+{
+    char buf[TEXTIO_LINE_MAX];
+    if (strlen(text) >= sizeof(buf)) {
+        return false;
+    }
+    strcpy(buf, text);
+    char *fields[8];
+    if (n > 8 || textio_split(buf, ',', fields, (size_t)n) != (size_t)n) {
+        return false;
+    }
+    for (int i = 0; i < n; i++) {
+        if (!textio_parse_float(fields[i], &values[i])) {
+            return false;
+        }
+    }
+    return true;
+}

@@ -1,0 +1,42 @@
+/*
+ * Shared pieces of the omnicaster host command line: exit codes, error
+ * messages, option values and the robot from --params.
+ */
+#ifndef OMNICASTER_CLI_H
+#define OMNICASTER_CLI_H
+
+#include <stdbool.h>
+
+#include "robot.h"
+
+enum cli_exit {
+    CLI_OK = 0,         /**< success */
+    CLI_DIFFERENCE = 1, /**< a check found a difference */
+    CLI_BAD_INPUT = 2,  /**< bad input or usage; one line on stderr says where */
+};
+
+/** Print "omnicaster: MESSAGE" as one line on stderr. */
+void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+/**
+ * The robot of --params @p path (NULL: SPEC defaults) as a model with or
+ * without wheel dynamics. @return false after printing the error.
+ */
+bool cli_load_model(const char *path, bool wheel_dynamics, struct robot_params *params,
+                    struct robot_model *model);
+
+/** Parse "full" or "platform" (the --model option). @return false if neither. */
+bool cli_parse_model(const char *text, bool *wheel_dynamics);
+
+/** Parse exactly @p n comma-separated finite numbers. */
+bool cli_parse_list(const char *text, float *values, int n);
+
+/** Parse one finite number. */
+bool cli_parse_number(const char *text, float *value);
+
+/** Subcommands: argc/argv after the subcommand name. Return a cli_exit code. */
+int cmd_dynamics(int argc, char **argv);
+int cmd_impulse(int argc, char **argv);
+int cmd_bench(int argc, char **argv);
+
+#endif /* OMNICASTER_CLI_H */

@@ -1,0 +1,163 @@
+/*
+ * omnicaster dynamics: stdin rows phi1,phi2,phi3,vx,vy,w,dvx,dvy,dw; stdout
+ * I_uu, h, T, the nine joint rates and the four driven joint torques, all from
+ * the same float code as the firmware.
+ */
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+#include "distribution.h"
+#include "dynamics.h"
+#include "kinematics.h"
+#include "textio.h"
+
+#define NIN 9
+
+static const char *const in_columns[NIN] = {"phi1", "phi2", "phi3", "vx", "vy",
+                                            "w",    "dvx",  "dvy",  "dw"};
+
+static const char out_header[] =
+    "I11,I12,I13,I21,I22,I23,I31,I32,I33,h1,h2,h3,T1,T2,T3,"
+    "eta_dot1,theta_dot1,phi_dot1,eta_dot2,theta_dot2,phi_dot2,eta_dot3,theta_dot3,phi_dot3,"
+    "tau_drive1,tau_steer1,tau_drive2,tau_steer2";
+
+static bool check_header(char *line, long line_no)
+{
+    char *fields[NIN];
+    const size_t n = textio_split(line, ',', fields, NIN);
+    if (n != NIN) {
+        cli_error("<stdin>:%ld: header must be %d columns: phi1,phi2,phi3,vx,vy,w,dvx,dvy,dw",
+                  line_no, NIN);
+        return false;
+    }
+    for (size_t i = 0; i < NIN; i++) {
+        if (strcmp(textio_trim(fields[i]), in_columns[i]) != 0) {
+            cli_error("<stdin>:%ld: header column %zu is '%.32s', expected '%s'", line_no, i + 1,
+                      fields[i], in_columns[i]);
+            return false;
+        }
+    }
+    return true;
+}
+
+/* One CSV field: 9 significant digits round-trip a float; -0 prints as 0. */
+static void print_field(float value, char sep)
+{
+    printf("%.9g%c", (double)(value + 0.0f), sep);
+}
+
+static void evaluate_row(const struct robot_model *model, const float in[NIN])
+{
+    struct kin_trig trig;
+    float rates[ROBOT_NCHAIN][3];
+    struct dyn_terms terms;
+    float t[3];
+    struct distribution_map map;
+    float tau[DISTRIBUTION_NMOTOR] = {0.0f, 0.0f, 0.0f, 0.0f};
+    const float *nu = &in[3];
+    const float *nu_dot = &in[6];
+
+    kin_trig_from_phi(&trig, in);
+    kin_inverse(model, &trig, nu, rates);
+    dyn_evaluate(model, &trig, nu, rates, &terms);
+    dyn_force(&terms, nu_dot, t);
+    if (distribution_build(model, &trig, &map)) {
+        distribution_apply(&map, t, 0.0f, tau);
+    }
+    for (int a = 0; a < 3; a++) {
+        for (int b = 0; b < 3; b++) {
+            print_field(terms.i_uu[a][b], ',');
+        }
+    }
+    for (int a = 0; a < 3; a++) {
+        print_field(terms.h[a], ',');
+    }
+    for (int a = 0; a < 3; a++) {
+        print_field(t[a], ',');
+    }
+    for (int i = 0; i < ROBOT_NCHAIN; i++) {
+        for (int j = 0; j < 3; j++) {
+            print_field(rates[i][j], ',');
+        }
+    }
+    for (int m = 0; m < DISTRIBUTION_NMOTOR; m++) {
+        print_field(tau[m], m + 1 < DISTRIBUTION_NMOTOR ? ',' : '\n');
+    }
+}
+
+int cmd_dynamics(int argc, char **argv)
+{
+    const char *params_path = NULL;
+    bool wheel_dynamics = true;
+    for (int i = 0; i < argc; i++) {
+        if (strcmp(argv[i], "--params") == 0 && i + 1 < argc) {
+            params_path = argv[++i];
+        } else if (strcmp(argv[i], "--model") == 0 && i + 1 < argc) {
+            if (!cli_parse_model(argv[++i], &wheel_dynamics)) {
+                cli_error("dynamics: --model takes full or platform, not '%.32s'", argv[i]);
+                return CLI_BAD_INPUT;
+            }
+        } else {
+            cli_error("dynamics: unknown or incomplete option '%.64s' "
+                      "(usage: omnicaster dynamics [--params FILE] [--model full|platform])",
+                      argv[i]);
+            return CLI_BAD_INPUT;
+        }
+    }
+    struct robot_params params;
+    struct robot_model model;
+    if (!cli_load_model(params_path, wheel_dynamics, &params, &model)) {
+        return CLI_BAD_INPUT;
+    }
+
+    char buf[TEXTIO_LINE_MAX];
+    long line_no = 0;
+    bool have_header = false;
+    for (;;) {
+        const enum textio_status st = textio_read_line(stdin, buf, &line_no);
+        if (st == TEXTIO_EOF) {
+            break;
+        }
+        if (st != TEXTIO_LINE) {
+            cli_error("<stdin>:%ld: %s", line_no,
+                      st == TEXTIO_TOO_LONG ? "line too long"
+                      : st == TEXTIO_NUL    ? "NUL byte in line"
+                                            : "read error");
+            return CLI_BAD_INPUT;
+        }
+        if (*textio_trim(buf) == '\0') {
+            continue; /* blank lines carry nothing */
+        }
+        if (!have_header) {
+            if (!check_header(buf, line_no)) {
+                return CLI_BAD_INPUT;
+            }
+            have_header = true;
+            puts(out_header);
+            continue;
+        }
+        char *fields[NIN];
+        float in[NIN];
+        const size_t n = textio_split(buf, ',', fields, NIN);
+        if (n != NIN) {
+            cli_error("<stdin>:%ld: expected %d columns, got %s%zu", line_no, NIN,
+                      n > NIN ? "more than " : "", n > NIN ? (size_t)NIN : n);
+            return CLI_BAD_INPUT;
+        }
+        for (size_t k = 0; k < NIN; k++) {
+            if (!textio_parse_float(fields[k], &in[k])) {
+                cli_error("<stdin>:%ld: column %zu (%s): not a finite number: '%.32s'", line_no,
+                          k + 1, in_columns[k], textio_trim(fields[k]));
+                return CLI_BAD_INPUT;
+            }
+        }
+        evaluate_row(&model, in);
+    }
+    if (!have_header) {
+        cli_error("<stdin>:%ld: no header line (expected phi1,phi2,phi3,vx,vy,w,dvx,dvy,dw)",
+                  line_no + 1);
+        return CLI_BAD_INPUT;
+    }
+    return fflush(stdout) == 0 ? CLI_OK : CLI_BAD_INPUT;
+}

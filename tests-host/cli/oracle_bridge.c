@@ -1,0 +1,33 @@
+#include "oracle_bridge.h"
+
+void oracle_bridge_robot(const struct robot_params *params, bool wheel_dynamics,
+                         struct oracle_robot *robot)
+{
+    const double w = wheel_dynamics ? 1.0 : 0.0;
+    robot->l_m = (double)params->l_m;
+    robot->a_m = (double)params->a_m;
+    robot->b_m = (double)params->b_m;
+    robot->r_m = (double)params->r_m;
+    robot->d_m = (double)params->d_m;
+    robot->h_m = (double)params->h_m;
+    robot->p_m = (double)params->p_m;
+    robot->m_wheel_kg = w * (double)params->m_wheel_kg;
+    robot->m_link_kg = w * (double)params->m_link_kg;
+    robot->m_platform_kg = (double)params->m_platform_kg;
+    robot->i_wheel_axle_kgm2 = w * (double)params->i_wheel_axle_kgm2;
+    robot->i_wheel_z_kgm2 = w * (double)params->i_wheel_z_kgm2;
+    robot->i_link_z_kgm2 = w * (double)params->i_link_z_kgm2;
+    robot->i_platform_z_kgm2 = (double)params->i_platform_z_kgm2;
+    robot->rotor_drive_kgm2 = w * (double)params->rotor_drive_kgm2;
+    robot->rotor_steer_kgm2 = w * (double)params->rotor_steer_kgm2;
+}
+
+void oracle_bridge_q(const float phi_rad[3], double q[ORACLE_NQ])
+{
+    for (int i = 0; i < ORACLE_NQ; i++) {
+        q[i] = 0.0;
+    }
+    for (int i = 0; i < 3; i++) {
+        q[3 + i] = phi_rad[i];
+    }
+}

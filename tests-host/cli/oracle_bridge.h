@@ -1,0 +1,26 @@
+/*
+ * The one thing the oracle shares with dynamics/: the robot's parameters.
+ * This copies the parameter file's values into the oracle's double struct.
+ */
+#ifndef OMNICASTER_ORACLE_BRIDGE_H
+#define OMNICASTER_ORACLE_BRIDGE_H
+
+#include <stdbool.h>
+
+#include "oracle.h"
+#include "robot.h"
+
+/**
+ * Fill @p robot from @p params. @p wheel_dynamics false zeroes every wheel,
+ * link and rotor mass and inertia (the platform-only robot).
+ */
+void oracle_bridge_robot(const struct robot_params *params, bool wheel_dynamics,
+                         struct oracle_robot *robot);
+
+/**
+ * The oracle's generalized coordinates for steering angles @p phi_rad with the
+ * platform at the origin, heading 0 and wheel angles 0.
+ */
+void oracle_bridge_q(const float phi_rad[3], double q[ORACLE_NQ]);
+
+#endif /* OMNICASTER_ORACLE_BRIDGE_H */
