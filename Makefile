@@ -115,6 +115,7 @@ test: deps-check
 	$(Q)sh tests-host/scripts/run_tests.sh $(TEST_BINS) \
 		"script:sh tests-host/scripts/check_target_objects.sh $(TARGET_NM) $(TARGET_LIB_OBJ)" \
 		"script:sh tests-host/scripts/check_cli.sh $(OMNICASTER_TEST)" \
+		"script:sh tests-host/scripts/check_sim.sh $(OMNICASTER)" \
 		"script:sh tests-host/scripts/check_format.sh"
 
 bench: $(OMNICASTER)

@@ -395,3 +395,12 @@ float fmath_tanhf(float x)
     }
     return x < 0.0f ? -t : t;
 }
+
+void fmath_accumulate(float *sum, float *carry, float x)
+{
+    /* Kahan: carry holds what the last addition rounded away (negated). */
+    const float y = x - *carry;
+    const float t = *sum + y;
+    *carry = (t - *sum) - y;
+    *sum = t;
+}

@@ -110,4 +110,12 @@ float fmath_hypotf(float x, float y);
  */
 float fmath_tanhf(float x);
 
+/**
+ * *sum += x with Kahan compensation: *carry (start it at 0) keeps the part
+ * of each addition that rounding lost, so a long run of small steps added to
+ * a large total (an odometry position, a heading) does not drift by half an
+ * ulp a step. Needs -ffp-contract=off and no reassociation. Context: ISR-safe.
+ */
+void fmath_accumulate(float *sum, float *carry, float x);
+
 #endif /* FMATH_H */

@@ -139,7 +139,8 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
 
 bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig,
                     const float theta_dot_rad_s[ROBOT_NCHAIN],
-                    const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s)
+                    const float phi_dot_rad_s[ROBOT_NCHAIN], float steer_weight, float nu[3],
+                    float *residual_m_s)
 {
     /*
      * Scaled measurement rows (m/s): r theta_dot = e . v_A and
@@ -159,11 +160,11 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
         wheel[0] = c;
         wheel[1] = -s;
         wheel[2] = -(c * ay + s * ax);
-        steer[0] = s;
-        steer[1] = c;
-        steer[2] = model->d_m - (s * ay - c * ax);
+        steer[0] = steer_weight * s;
+        steer[1] = steer_weight * c;
+        steer[2] = steer_weight * (model->d_m - (s * ay - c * ax));
         meas[2 * i] = model->r_m * theta_dot_rad_s[i];
-        meas[2 * i + 1] = model->d_m * phi_dot_rad_s[i];
+        meas[2 * i + 1] = steer_weight * model->d_m * phi_dot_rad_s[i];
     }
     for (int a = 0; a < 3; a++) {
         float sum = 0.0f;

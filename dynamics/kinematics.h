@@ -78,16 +78,21 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
                        float accels[ROBOT_NCHAIN][3]);
 
 /**
- * Forward kinematics from the six measured joint rates by least squares.
+ * Forward kinematics from the six measured joint rates by weighted least squares.
  *
- * Each measurement is scaled to a speed (r theta_dot_i and d phi_dot_i, m/s)
- * so that both kinds weigh alike; the normal matrix is always invertible
- * (no ICR is at distance d from all three axes), so this has no singular
- * configuration.
- * @param theta_dot_rad_s  measured wheel rates
- * @param phi_dot_rad_s    measured steering rates
- * @param nu               best-fit body velocity
- * @param residual_m_s     if not NULL: 2-norm of the scaled residual, the
+ * Each measurement is scaled to a speed (r theta_dot_i and d phi_dot_i, m/s);
+ * the steering rows are weighted by @p steer_weight. The normal matrix is
+ * invertible for every steering angle when steer_weight > 0 (no ICR is at
+ * distance d from all three axes), so this has no singular configuration.
+ * Why weigh the steering rows less: an error delta in a steering angle shifts
+ * that caster's d phi_dot row by delta |v| (the wheel row only by
+ * delta d eta_dot), which is a yaw-rate error of delta |v| / d, 40 |v| delta
+ * for the default robot (docs/control.md).
+ * @param theta_dot_rad_s  measured wheel rates (or increments, for odometry)
+ * @param phi_dot_rad_s    measured steering rates (or increments)
+ * @param steer_weight     weight of the steering rows, (0, 1]; 1 = unweighted
+ * @param nu               best-fit body velocity (or displacement)
+ * @param residual_m_s     if not NULL: 2-norm of the weighted residual, the
  *                         slip / encoder-disagreement measure (0 when the six
  *                         rates are consistent with a rigid rolling motion)
  * @return false when the input is not finite (the normal matrix cannot be
@@ -97,6 +102,7 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
  */
 bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig,
                     const float theta_dot_rad_s[ROBOT_NCHAIN],
-                    const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s);
+                    const float phi_dot_rad_s[ROBOT_NCHAIN], float steer_weight, float nu[3],
+                    float *residual_m_s);
 
 #endif /* OMNICASTER_KINEMATICS_H */

@@ -206,7 +206,7 @@ static void forward_ls_recovers_nu_from_consistent_rates(void **state)
         const float theta_dot[3] = {rates[0][KIN_THETA], rates[1][KIN_THETA], rates[2][KIN_THETA]};
         const float phi_dot[3] = {rates[0][KIN_PHI], rates[1][KIN_PHI], rates[2][KIN_PHI]};
         float est[3], residual = -1.0f;
-        assert_true(kin_forward_ls(&model, &trig, theta_dot, phi_dot, est, &residual));
+        assert_true(kin_forward_ls(&model, &trig, theta_dot, phi_dot, 1.0f, est, &residual));
         for (int a = 0; a < 3; a++) {
             worst_nu = fmax(worst_nu, fabs((double)est[a] - (double)nu[a]));
         }
@@ -237,7 +237,7 @@ static void forward_ls_residual_grows_with_one_slipping_wheel(void **state)
         const float slip_rad_s = 2.0f; /* 0.05 m/s of wheel surface speed */
         theta_dot[wheel] += slip_rad_s;
         float est[3], residual;
-        assert_true(kin_forward_ls(&model, &trig, theta_dot, phi_dot, est, &residual));
+        assert_true(kin_forward_ls(&model, &trig, theta_dot, phi_dot, 1.0f, est, &residual));
         const double slip_m_s = (double)(model.r_m * slip_rad_s);
         /* The fit absorbs part of the error; what is left lies within (0, r delta]. */
         assert_true((double)residual > 0.2 * slip_m_s);
@@ -264,15 +264,17 @@ static void forward_ls_is_defined_at_every_steering_angle(void **state)
                                             rates[2][KIN_THETA]};
                 const float phi_dot[3] = {rates[0][KIN_PHI], rates[1][KIN_PHI], rates[2][KIN_PHI]};
                 float est[3];
-                assert_true(kin_forward_ls(&model, &trig, theta_dot, phi_dot, est, NULL));
+                assert_true(kin_forward_ls(&model, &trig, theta_dot, phi_dot, 0.1f, est, NULL));
                 for (int a = 0; a < 3; a++) {
                     worst = fmax(worst, fabs((double)est[a] - (double)nu[a]));
                 }
             }
         }
     }
-    print_message("6-degree grid: max |nu_ls - nu| = %.3g\n", worst);
-    assert_true(worst < 2e-5);
+    print_message("6-degree grid, steering weight 0.1: max |nu_ls - nu| = %.3g\n", worst);
+    /* Weighting the steering rows by w costs up to 1/w^2 in conditioning where the wheels alone are
+     * singular. */
+    assert_true(worst < 1e-4);
 }
 
 static void forward_ls_rejects_non_finite_rates(void **state)
@@ -286,7 +288,7 @@ static void forward_ls_rejects_non_finite_rates(void **state)
     const float phi_dot[3] = {0.0f, 0.0f, 0.0f};
     float est[3] = {1.0f, 1.0f, 1.0f}, residual = 1.0f;
     /* NaN in a measurement poisons the fit; the result must say so, not pass it on. */
-    assert_false(kin_forward_ls(&model, &trig, theta_dot, phi_dot, est, &residual));
+    assert_false(kin_forward_ls(&model, &trig, theta_dot, phi_dot, 1.0f, est, &residual));
     assert_true(est[0] == 0.0f && est[1] == 0.0f && est[2] == 0.0f && residual == 0.0f);
 }
 

@@ -8,6 +8,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdbool.h>
 #include <string.h>
 
 #include <cmocka.h>
@@ -15,19 +16,19 @@
 #include "params_file.h"
 
 /* Reads @p text as a parameter file named "t.params"; returns the reader's code. */
-static int read_text(const char *text, size_t len, struct robot_params *params, char *err,
+static int read_text(const char *text, size_t len, struct params_set *params, char *err,
                      size_t err_size)
 {
     FILE *in = fmemopen((void *)text, len, "r");
     assert_non_null(in);
-    robot_params_default(params);
+    params_file_defaults(params);
     err[0] = '\0';
     const int rc = params_file_read(in, "t.params", params, err, err_size);
     fclose(in);
     return rc;
 }
 
-static int read_str(const char *text, struct robot_params *params, char *err)
+static int read_str(const char *text, struct params_set *params, char *err)
 {
     return read_text(text, strlen(text), params, err, 256);
 }
@@ -35,14 +36,18 @@ static int read_str(const char *text, struct robot_params *params, char *err)
 static void empty_file_keeps_the_spec_defaults(void **state)
 {
     (void)state;
-    struct robot_params params, defaults;
+    struct params_set params, defaults;
     char err[256];
-    robot_params_default(&defaults);
+    params_file_defaults(&defaults);
     assert_int_equal(read_str("# nothing but a comment\n\n   \n", &params, err), 0);
     assert_memory_equal(&params, &defaults, sizeof(params));
-    assert_float_equal(defaults.m_platform_kg, 5.0f, 0.0f);
-    assert_float_equal(defaults.p_m, 0.0125f, 0.0f);
-    assert_float_equal(defaults.rotor_drive_kgm2, 0.0f, 0.0f);
+    assert_float_equal(defaults.robot.m_platform_kg, 5.0f, 0.0f);
+    assert_float_equal(defaults.robot.p_m, 0.0125f, 0.0f);
+    /* Added keys leave the SPEC table's dynamics unchanged: no rotor, no friction. */
+    assert_float_equal(defaults.robot.rotor_drive_kgm2, 0.0f, 0.0f);
+    assert_float_equal(defaults.robot.rotor_steer_kgm2, 0.0f, 0.0f);
+    assert_float_equal(defaults.act.drive_viscous_nm_s + defaults.act.drive_coulomb_nm, 0.0f, 0.0f);
+    assert_float_equal(defaults.act.steer_viscous_nm_s + defaults.act.steer_coulomb_nm, 0.0f, 0.0f);
 }
 
 static void every_key_sets_its_field(void **state)
@@ -50,15 +55,30 @@ static void every_key_sets_its_field(void **state)
     (void)state;
     for (size_t k = 0; params_file_key(k) != NULL; k++) {
         char text[128];
-        /* 0.02 is physical for every field (p = 0.02 <= d = 0.025, d = 0.02 >= p). */
-        snprintf(text, sizeof(text), "  %s = 0.02   # set one\n", params_file_key(k));
-        struct robot_params params;
+        /* 0.02 is physical for every field (p = 0.02 <= d = 0.025, d = 0.02 >= p), 1000 for counts.
+         */
+        const bool counts = strcmp(params_file_key(k), "counts_per_motor_rev") == 0;
+        const float value = counts ? 1000.0f : 0.02f;
+        snprintf(text, sizeof(text), "  %s = %g   # set one\n", params_file_key(k), (double)value);
+        struct params_set params;
         char err[256];
-        assert_int_equal(read_str(text, &params, err), 0);
-        float values[sizeof(params) / sizeof(float)];
-        memcpy(values, &params, sizeof(values));
-        assert_float_equal(values[k], 0.02f, 0.0f);
+        if (read_str(text, &params, err) != 0) {
+            fail_msg("key %s: %s", params_file_key(k), err);
+        }
+        assert_float_equal(*params_file_field(&params, k), value, 0.0f);
     }
+    assert_null(params_file_field(NULL, 1000));
+}
+
+static void rotor_inertia_is_reflected_through_the_gears(void **state)
+{
+    (void)state;
+    struct params_set params;
+    char err[256];
+    assert_int_equal(read_str("motor_rotor_inertia = 4e-6\ndrive_gear_ratio = 10\n", &params, err),
+                     0);
+    assert_float_equal(params.robot.rotor_drive_kgm2, 4e-4f, 1e-10f);
+    assert_float_equal(params.robot.rotor_steer_kgm2, 4e-6f * 50.0f * 50.0f, 1e-9f);
 }
 
 static void errors_name_the_line(void **state)
@@ -80,12 +100,16 @@ static void errors_name_the_line(void **state)
         {"r = 0x10\n", "t.params:1: 'r' needs a finite number"},
         {"r = 0.02\nr = 0.03\n", "t.params:2: key 'r' already set on line 1"},
         {"p = 0.03\n", "t.params:1: 'p': p must lie between 0 and d"},
+        {"bus_voltage = 0\n", "t.params:1: 'bus_voltage': out of range"},
+        {"counts_per_motor_rev = 1000.5\n", "t.params:1: 'counts_per_motor_rev': out of range"},
+        {"duty_max = 1\n", "t.params:1: 'duty_max': out of range"},
+        {"drive_coulomb = -0.1\n", "t.params:1: 'drive_coulomb': out of range"},
         {"m_platform = 1e39\n", "t.params:1: 'm_platform' needs a finite number"},
     };
     for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
-        struct robot_params params, defaults;
+        struct params_set params, defaults;
         char err[256];
-        robot_params_default(&defaults);
+        params_file_defaults(&defaults);
         const int rc = read_str(cases[i].text, &params, err);
         if (rc != -1 || strncmp(err, cases[i].want, strlen(cases[i].want)) != 0) {
             fail_msg("case %zu: rc %d, message '%s', want '%s'", i, rc, err, cases[i].want);
@@ -102,7 +126,7 @@ static void long_lines_and_nul_bytes_are_rejected(void **state)
     static char text[5000];
     memset(text, 'x', sizeof(text) - 2);
     text[sizeof(text) - 2] = '\n';
-    struct robot_params params;
+    struct params_set params;
     char err[256];
     assert_int_equal(read_text(text, sizeof(text) - 1, &params, err, sizeof(err)), -1);
     assert_string_equal(err, "t.params:1: line too long");
@@ -114,19 +138,19 @@ static void long_lines_and_nul_bytes_are_rejected(void **state)
 static void crlf_and_missing_final_newline_are_accepted(void **state)
 {
     (void)state;
-    struct robot_params params;
+    struct params_set params;
     char err[256];
     assert_int_equal(read_str("r = 0.03\r\nd = 0.04", &params, err), 0);
-    assert_float_equal(params.r_m, 0.03f, 0.0f);
-    assert_float_equal(params.d_m, 0.04f, 0.0f);
+    assert_float_equal(params.robot.r_m, 0.03f, 0.0f);
+    assert_float_equal(params.robot.d_m, 0.04f, 0.0f);
 }
 
 static void missing_file_is_reported(void **state)
 {
     (void)state;
-    struct robot_params params;
+    struct params_set params;
     char err[256];
-    robot_params_default(&params);
+    params_file_defaults(&params);
     assert_int_equal(params_file_load("/nonexistent/x.params", &params, err, sizeof(err)), -1);
     assert_non_null(strstr(err, "/nonexistent/x.params: cannot open"));
 }
@@ -136,6 +160,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(empty_file_keeps_the_spec_defaults),
         cmocka_unit_test(every_key_sets_its_field),
+        cmocka_unit_test(rotor_inertia_is_reflected_through_the_gears),
         cmocka_unit_test(errors_name_the_line),
         cmocka_unit_test(long_lines_and_nul_bytes_are_rejected),
         cmocka_unit_test(crlf_and_missing_final_newline_are_accepted),

@@ -170,12 +170,12 @@ static void measure_one_state(const struct robot_model *model, const struct orac
         theta_dot[chain] = (float)rates_o[3 * chain + 1];
         phi_dot[chain] = (float)rates_o[3 * chain + 2];
     }
-    assert_true(kin_forward_ls(model, &trig, theta_dot, phi_dot, est, &residual));
+    assert_true(kin_forward_ls(model, &trig, theta_dot, phi_dot, 1.0f, est, &residual));
     for (int a = 0; a < 3; a++) {
         note(OUT_NU_LS, (double)est[a], nud[a]);
     }
     theta_dot[1] += 1.0f;
-    assert_true(kin_forward_ls(model, &trig, theta_dot, phi_dot, est, &residual));
+    assert_true(kin_forward_ls(model, &trig, theta_dot, phi_dot, 1.0f, est, &residual));
     {
         /* Double LS residual of the same six scaled measurements, rows from S. */
         double rows[6][3], meas[6], normal[3][3] = {{0}}, rhs[3] = {0}, x[3];

@@ -17,10 +17,10 @@ void cli_error(const char *fmt, ...)
     va_end(ap);
 }
 
-bool cli_load_model(const char *path, bool wheel_dynamics, struct robot_params *params,
+bool cli_load_model(const char *path, bool wheel_dynamics, struct params_set *params,
                     struct robot_model *model)
 {
-    robot_params_default(params);
+    params_file_defaults(params);
     if (path != NULL) {
         char err[256];
         if (params_file_load(path, params, err, sizeof(err)) != 0) {
@@ -28,7 +28,7 @@ bool cli_load_model(const char *path, bool wheel_dynamics, struct robot_params *
             return false;
         }
     }
-    if (robot_model_init(model, params, wheel_dynamics) != ROBOT_PARAMS_OK) {
+    if (robot_model_init(model, &params->robot, wheel_dynamics) != ROBOT_PARAMS_OK) {
         cli_error("%s: parameters rejected", path != NULL ? path : "defaults");
         return false;
     }

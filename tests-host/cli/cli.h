@@ -7,6 +7,7 @@
 
 #include <stdbool.h>
 
+#include "params_file.h"
 #include "robot.h"
 
 enum cli_exit {
@@ -22,7 +23,7 @@ void cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
  * The robot of --params @p path (NULL: SPEC defaults) as a model with or
  * without wheel dynamics. @return false after printing the error.
  */
-bool cli_load_model(const char *path, bool wheel_dynamics, struct robot_params *params,
+bool cli_load_model(const char *path, bool wheel_dynamics, struct params_set *params,
                     struct robot_model *model);
 
 /** Parse "full" or "platform" (the --model option). @return false if neither. */
@@ -38,5 +39,6 @@ bool cli_parse_number(const char *text, float *value);
 int cmd_dynamics(int argc, char **argv);
 int cmd_impulse(int argc, char **argv);
 int cmd_bench(int argc, char **argv);
+int cmd_sim(int argc, char **argv);
 
 #endif /* OMNICASTER_CLI_H */

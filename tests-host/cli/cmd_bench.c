@@ -101,13 +101,13 @@ int cmd_bench(int argc, char **argv)
             return CLI_BAD_INPUT;
         }
     }
-    struct robot_params params;
+    struct params_set params;
     struct robot_model model;
     if (!cli_load_model(params_path, true, &params, &model)) {
         return CLI_BAD_INPUT;
     }
     struct oracle_robot robot;
-    oracle_bridge_robot(&params, true, &robot);
+    oracle_bridge_robot(&params.robot, true, &robot);
 
     static struct bench_state states[NSTATE];
     struct rng rng;

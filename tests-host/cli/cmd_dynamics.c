@@ -105,7 +105,7 @@ int cmd_dynamics(int argc, char **argv)
             return CLI_BAD_INPUT;
         }
     }
-    struct robot_params params;
+    struct params_set params;
     struct robot_model model;
     if (!cli_load_model(params_path, wheel_dynamics, &params, &model)) {
         return CLI_BAD_INPUT;

@@ -64,7 +64,7 @@ int cmd_impulse(int argc, char **argv)
         cli_error("impulse: --phi D1,D2,D3 is required");
         return CLI_BAD_INPUT;
     }
-    struct robot_params params;
+    struct params_set params;
     struct robot_model model;
     if (!cli_load_model(params_path, wheel_dynamics, &params, &model)) {
         return CLI_BAD_INPUT;

@@ -14,6 +14,7 @@ static const struct {
     {"dynamics", cmd_dynamics, "I_uu, h, T, joint rates and torques for CSV states on stdin"},
     {"impulse", cmd_impulse, "collision impulse over 360 normal directions"},
     {"bench", cmd_bench, "closed form against the oracle, ns per evaluation"},
+    {"sim", cmd_sim, "the controller against the simulated robot"},
 };
 
 static void usage(FILE *out)

@@ -31,3 +31,25 @@ void oracle_bridge_q(const float phi_rad[3], double q[ORACLE_NQ])
         q[3 + i] = phi_rad[i];
     }
 }
+
+void oracle_bridge_plant(const struct params_set *params, struct plant_params *plant)
+{
+    const struct actuator_params *act = &params->act;
+    plant_params_default(plant);
+    oracle_bridge_robot(&params->robot, true, &plant->robot);
+    plant->bus_voltage_v = (double)act->bus_voltage_v;
+    plant->motor_kt_nm_a = (double)act->motor_kt_nm_a;
+    plant->motor_resistance_ohm = (double)act->motor_resistance_ohm;
+    plant->motor_inductance_h = (double)act->motor_inductance_h;
+    plant->motor_rotor_inertia_kgm2 = (double)act->motor_rotor_inertia_kgm2;
+    plant->drive_gear_ratio = (double)act->drive_gear_ratio;
+    plant->steer_gear_ratio = (double)act->steer_gear_ratio;
+    plant->drive_viscous_nm_s = (double)act->drive_viscous_nm_s;
+    plant->drive_coulomb_nm = (double)act->drive_coulomb_nm;
+    plant->steer_viscous_nm_s = (double)act->steer_viscous_nm_s;
+    plant->steer_coulomb_nm = (double)act->steer_coulomb_nm;
+    plant->counts_per_motor_rev = (double)act->counts_per_motor_rev;
+    for (int i = 0; i < 3; i++) {
+        plant->steer_index_rad[i] = (double)act->steer_index_rad[i];
+    }
+}

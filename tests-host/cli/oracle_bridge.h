@@ -1,6 +1,6 @@
 /*
- * The one thing the oracle shares with dynamics/: the robot's parameters.
- * This copies the parameter file's values into the oracle's double struct.
+ * The one thing the oracle and the plant share with dynamics/ and control/:
+ * the parameter file. This copies its values into their double structs.
  */
 #ifndef OMNICASTER_ORACLE_BRIDGE_H
 #define OMNICASTER_ORACLE_BRIDGE_H
@@ -8,6 +8,8 @@
 #include <stdbool.h>
 
 #include "oracle.h"
+#include "params_file.h"
+#include "plant.h"
 #include "robot.h"
 
 /**
@@ -22,5 +24,8 @@ void oracle_bridge_robot(const struct robot_params *params, bool wheel_dynamics,
  * platform at the origin, heading 0 and wheel angles 0.
  */
 void oracle_bridge_q(const float phi_rad[3], double q[ORACLE_NQ]);
+
+/** Fill @p plant with the mechanics and actuators of @p params (substep default). */
+void oracle_bridge_plant(const struct params_set *params, struct plant_params *plant);
 
 #endif /* OMNICASTER_ORACLE_BRIDGE_H */

@@ -6,32 +6,77 @@
 
 #include "textio.h"
 
-/* Keys in robot_params declaration order (robot_params_check()'s field index). */
-static const char *const keys[] = {
-    "l",
-    "a",
-    "b",
-    "r",
-    "d",
-    "h",
-    "p",
-    "m_wheel",
-    "m_link",
-    "m_platform",
-    "I_wheel_axle",
-    "I_wheel_z",
-    "I_link_z",
-    "I_platform_z",
-    "rotor_drive",
-    "rotor_steer",
+#define ROBOT(field) offsetof(struct params_set, robot.field)
+#define ACT(field)   offsetof(struct params_set, act.field)
+
+/* Every key and the float it sets (docs/params.md). */
+static const struct {
+    const char *key;
+    size_t offset;
+} keys[] = {
+    {"l", ROBOT(l_m)},
+    {"a", ROBOT(a_m)},
+    {"b", ROBOT(b_m)},
+    {"r", ROBOT(r_m)},
+    {"d", ROBOT(d_m)},
+    {"h", ROBOT(h_m)},
+    {"p", ROBOT(p_m)},
+    {"m_wheel", ROBOT(m_wheel_kg)},
+    {"m_link", ROBOT(m_link_kg)},
+    {"m_platform", ROBOT(m_platform_kg)},
+    {"I_wheel_axle", ROBOT(i_wheel_axle_kgm2)},
+    {"I_wheel_z", ROBOT(i_wheel_z_kgm2)},
+    {"I_link_z", ROBOT(i_link_z_kgm2)},
+    {"I_platform_z", ROBOT(i_platform_z_kgm2)},
+    {"bus_voltage", ACT(bus_voltage_v)},
+    {"motor_kt", ACT(motor_kt_nm_a)},
+    {"motor_resistance", ACT(motor_resistance_ohm)},
+    {"motor_inductance", ACT(motor_inductance_h)},
+    {"motor_rotor_inertia", ACT(motor_rotor_inertia_kgm2)},
+    {"drive_gear_ratio", ACT(drive_gear_ratio)},
+    {"steer_gear_ratio", ACT(steer_gear_ratio)},
+    {"drive_viscous", ACT(drive_viscous_nm_s)},
+    {"drive_coulomb", ACT(drive_coulomb_nm)},
+    {"steer_viscous", ACT(steer_viscous_nm_s)},
+    {"steer_coulomb", ACT(steer_coulomb_nm)},
+    {"counts_per_motor_rev", ACT(counts_per_motor_rev)},
+    {"steer_index1", ACT(steer_index_rad[0])},
+    {"steer_index2", ACT(steer_index_rad[1])},
+    {"steer_index3", ACT(steer_index_rad[2])},
+    {"duty_max", ACT(duty_max)},
+    {"drive_torque_max", ACT(drive_torque_max_nm)},
+    {"steer_torque_max", ACT(steer_torque_max_nm)},
 };
 
 #define NKEYS (sizeof(keys) / sizeof(keys[0]))
-_Static_assert(NKEYS == sizeof(struct robot_params) / sizeof(float), "one key per field");
+/* The two rotor fields of robot_params are derived, not keys. */
+_Static_assert(NKEYS + 2 == sizeof(struct params_set) / sizeof(float), "one key per field");
 
 const char *params_file_key(size_t i)
 {
-    return i < NKEYS ? keys[i] : NULL;
+    return i < NKEYS ? keys[i].key : NULL;
+}
+
+float *params_file_field(struct params_set *set, size_t i)
+{
+    return i < NKEYS ? (float *)(void *)((unsigned char *)set + keys[i].offset) : NULL;
+}
+
+void params_file_defaults(struct params_set *set)
+{
+    robot_params_default(&set->robot);
+    actuator_params_default(&set->act);
+    actuator_reflect_rotors(&set->act, &set->robot);
+}
+
+/* The key whose field sits at @p offset, or NKEYS. */
+static size_t key_at(size_t offset)
+{
+    size_t k = 0;
+    while (k < NKEYS && keys[k].offset != offset) {
+        k++;
+    }
+    return k;
 }
 
 static const char *status_text(enum robot_params_status status)
@@ -51,12 +96,23 @@ static const char *status_text(enum robot_params_status status)
     return "invalid value";
 }
 
-int params_file_read(FILE *in, const char *path, struct robot_params *params, char *err,
-                     size_t err_size)
+static int reject(char *err, size_t err_size, const char *path, const long set_on_line[NKEYS],
+                  size_t k, const char *reason)
 {
-    float values[NKEYS];
+    if (k < NKEYS && set_on_line[k] != 0) {
+        snprintf(err, err_size, "%s:%ld: '%s': %s", path, set_on_line[k], keys[k].key, reason);
+    } else if (k < NKEYS) {
+        snprintf(err, err_size, "%s: '%s' (default): %s", path, keys[k].key, reason);
+    } else {
+        snprintf(err, err_size, "%s: %s", path, reason);
+    }
+    return -1;
+}
+
+int params_file_read(FILE *in, const char *path, struct params_set *set, char *err, size_t err_size)
+{
+    struct params_set candidate = *set;
     long set_on_line[NKEYS] = {0};
-    memcpy(values, params, sizeof(values));
     char buf[TEXTIO_LINE_MAX];
     long line_no = 0;
     for (;;) {
@@ -90,7 +146,7 @@ int params_file_read(FILE *in, const char *path, struct robot_params *params, ch
         const char *key = textio_trim(line);
         const char *value_text = textio_trim(eq + 1);
         size_t k = 0;
-        while (k < NKEYS && strcmp(keys[k], key) != 0) {
+        while (k < NKEYS && strcmp(keys[k].key, key) != 0) {
             k++;
         }
         if (k == NKEYS) {
@@ -102,39 +158,38 @@ int params_file_read(FILE *in, const char *path, struct robot_params *params, ch
                      set_on_line[k]);
             return -1;
         }
-        if (!textio_parse_float(value_text, &values[k])) {
+        if (!textio_parse_float(value_text, params_file_field(&candidate, k))) {
             snprintf(err, err_size, "%s:%ld: '%s' needs a finite number, got '%.64s'", path,
                      line_no, key, value_text);
             return -1;
         }
         set_on_line[k] = line_no;
     }
-    struct robot_params candidate;
-    memcpy(&candidate, values, sizeof(candidate));
     int bad = -1;
-    const enum robot_params_status status = robot_params_check(&candidate, &bad);
-    if (status != ROBOT_PARAMS_OK) {
-        const size_t k = (bad >= 0 && (size_t)bad < NKEYS) ? (size_t)bad : 0;
-        if (set_on_line[k] != 0) {
-            snprintf(err, err_size, "%s:%ld: '%s': %s", path, set_on_line[k], keys[k],
-                     status_text(status));
-        } else {
-            snprintf(err, err_size, "%s: '%s' (default): %s", path, keys[k], status_text(status));
-        }
-        return -1;
+    if (!actuator_params_check(&candidate.act, &bad)) {
+        return reject(err, err_size, path, set_on_line,
+                      key_at(offsetof(struct params_set, act) + (size_t)bad * sizeof(float)),
+                      "out of range (see docs/params.md)");
     }
-    *params = candidate;
+    actuator_reflect_rotors(&candidate.act, &candidate.robot);
+    const enum robot_params_status status = robot_params_check(&candidate.robot, &bad);
+    if (status != ROBOT_PARAMS_OK) {
+        return reject(err, err_size, path, set_on_line,
+                      key_at(offsetof(struct params_set, robot) + (size_t)bad * sizeof(float)),
+                      status_text(status));
+    }
+    *set = candidate;
     return 0;
 }
 
-int params_file_load(const char *path, struct robot_params *params, char *err, size_t err_size)
+int params_file_load(const char *path, struct params_set *set, char *err, size_t err_size)
 {
     FILE *in = fopen(path, "r");
     if (in == NULL) {
         snprintf(err, err_size, "%s: cannot open: %s", path, strerror(errno));
         return -1;
     }
-    const int rc = params_file_read(in, path, params, err, err_size);
+    const int rc = params_file_read(in, path, set, err, err_size);
     fclose(in);
     return rc;
 }

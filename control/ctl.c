@@ -1,0 +1,391 @@
+#include "ctl.h"
+
+#include <stddef.h>
+
+#include "dynamics.h"
+#include "fmath.h"
+#include "kinematics.h"
+
+/* Default observer bandwidth and feedback (docs/control.md). */
+#define OBSERVER_BANDWIDTH_RAD_S 190.0f /* 30 Hz */
+#define FEEDBACK_RAD_S           10.0f  /* closed-loop natural frequency, critically damped */
+
+bool ctl_config_default(struct ctl_config *config, const struct robot_params *robot,
+                        const struct actuator_params *act, bool wheel_dynamics)
+{
+    int bad = 0;
+    if (!actuator_params_check(act, &bad) ||
+        robot_model_init(&config->model, robot, wheel_dynamics) != ROBOT_PARAMS_OK) {
+        return false;
+    }
+    config->act = *act;
+    estimator_configure(&config->est, act, OBSERVER_BANDWIDTH_RAD_S);
+    for (int a = 0; a < 3; a++) {
+        config->gains.kp_1_s2[a] = FEEDBACK_RAD_S * FEEDBACK_RAD_S;
+        config->gains.kv_1_s[a] = 2.0f * FEEDBACK_RAD_S;
+    }
+    config->gains.pos_error_max_m = 0.05f;
+    config->gains.heading_error_max_rad = 0.2f;
+    for (int a = 0; a < 2; a++) {
+        config->velocity_limits.vel_max[a] = 1.0f;
+        config->velocity_limits.accel_max[a] = 1.0f;
+        config->velocity_limits.jerk_max[a] = 5.0f;
+    }
+    config->velocity_limits.vel_max[2] = 2.0f;
+    config->velocity_limits.accel_max[2] = 4.0f;
+    config->velocity_limits.jerk_max[2] = 20.0f;
+    config->stop_decel_1_s2 = 0.5f;
+    return true;
+}
+
+static void set_hold(struct ctl *ctl, const float pose[3])
+{
+    ctl->mode = CTL_MODE_HOLD;
+    for (int a = 0; a < 3; a++) {
+        ctl->ref_pose[a] = pose[a];
+        ctl->velocity.vel[a] = 0.0f;
+        ctl->velocity.accel[a] = 0.0f;
+    }
+}
+
+void ctl_init(struct ctl *ctl, const struct ctl_config *config,
+              const uint16_t counts[ACTUATOR_NJOINT], const float pose[3],
+              const float known_phi_rad[ROBOT_NCHAIN])
+{
+    ctl->config = config;
+    estimator_init(&ctl->est, &config->est, counts, pose, known_phi_rad);
+    set_hold(ctl, pose);
+    ctl->mode = CTL_MODE_IDLE;
+    ctl->last_seq = 0;
+    ctl->command_status = CTL_COMMAND_ACCEPTED;
+    ctl->t_s = 0.0f;
+    ctl->path_time_s = 0.0f;
+    ctl->path_rate = 0.0f;
+    ctl->stop_from_trajectory = false;
+    for (int a = 0; a < 3; a++) {
+        ctl->velocity_target[a] = 0.0f;
+        ctl->ref.pose[a] = pose[a];
+        ctl->ref.vel[a] = 0.0f;
+        ctl->ref.accel[a] = 0.0f;
+    }
+}
+
+static bool homed(const struct ctl *ctl)
+{
+    return ctl->est.steer_homed[0] && ctl->est.steer_homed[1] && ctl->est.steer_homed[2];
+}
+
+static bool in_range(float x, float lo, float hi)
+{
+    return fmath_isfinitef(x) && x >= lo && x <= hi;
+}
+
+/* Apply a new command; every check happens before anything changes. */
+static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_command *cmd)
+{
+    const struct ctl_config *cfg = ctl->config;
+    const bool moving = ctl->mode == CTL_MODE_TRAJECTORY || ctl->mode == CTL_MODE_VELOCITY ||
+                        ctl->mode == CTL_MODE_STOPPING;
+    switch (cmd->kind) {
+    case CTL_CMD_NONE:
+        return CTL_COMMAND_ACCEPTED;
+    case CTL_CMD_IDLE:
+        ctl->mode = CTL_MODE_IDLE;
+        return CTL_COMMAND_ACCEPTED;
+    case CTL_CMD_HOLD:
+        if (moving) {
+            return CTL_COMMAND_REJECTED_MODE; /* stop first: holding would jerk to a halt */
+        }
+        set_hold(ctl, ctl->est.pose);
+        return CTL_COMMAND_ACCEPTED;
+    case CTL_CMD_TRAJECTORY:
+        if (!in_range(cmd->semi_x_m, 0.1f, 50.0f) || !in_range(cmd->semi_y_m, 0.1f, 50.0f) ||
+            !in_range(cmd->period_s, 1.0f, 3600.0f) ||
+            (cmd->trajectory != TRAJECTORY_CIRCLE && cmd->trajectory != TRAJECTORY_ELLIPSE)) {
+            return CTL_COMMAND_REJECTED_VALUE;
+        }
+        if (moving || !homed(ctl)) {
+            return CTL_COMMAND_REJECTED_MODE;
+        }
+        ctl->path.kind = (enum trajectory_kind)cmd->trajectory;
+        ctl->path.semi_x_m = cmd->semi_x_m;
+        ctl->path.semi_y_m = cmd->trajectory == TRAJECTORY_CIRCLE ? cmd->semi_x_m : cmd->semi_y_m;
+        ctl->path.period_s = cmd->period_s;
+        for (int a = 0; a < 3; a++) {
+            ctl->path.start[a] = ctl->est.pose[a];
+        }
+        ctl->path_time_s = 0.0f;
+        ctl->path_rate = 1.0f;
+        ctl->mode = CTL_MODE_TRAJECTORY;
+        return CTL_COMMAND_ACCEPTED;
+    case CTL_CMD_VELOCITY:
+        for (int a = 0; a < 3; a++) {
+            const float vmax = cfg->velocity_limits.vel_max[a];
+            if (!in_range(cmd->velocity[a], -vmax, vmax)) {
+                return CTL_COMMAND_REJECTED_VALUE;
+            }
+        }
+        if (ctl->mode == CTL_MODE_TRAJECTORY || ctl->mode == CTL_MODE_STOPPING || !homed(ctl)) {
+            return CTL_COMMAND_REJECTED_MODE;
+        }
+        if (ctl->mode != CTL_MODE_VELOCITY) {
+            set_hold(ctl, ctl->est.pose);
+            ctl->mode = CTL_MODE_VELOCITY;
+        }
+        for (int a = 0; a < 3; a++) {
+            ctl->velocity_target[a] = cmd->velocity[a];
+        }
+        return CTL_COMMAND_ACCEPTED;
+    case CTL_CMD_STOP:
+        if (ctl->mode == CTL_MODE_TRAJECTORY) {
+            ctl->mode = CTL_MODE_STOPPING;
+            ctl->stop_from_trajectory = true;
+        } else if (ctl->mode == CTL_MODE_VELOCITY) {
+            ctl->mode = CTL_MODE_STOPPING;
+            ctl->stop_from_trajectory = false;
+            for (int a = 0; a < 3; a++) {
+                ctl->velocity_target[a] = 0.0f;
+            }
+        }
+        return CTL_COMMAND_ACCEPTED;
+    default:
+        return CTL_COMMAND_REJECTED_KIND;
+    }
+}
+
+/* Reference of the velocity generator: integrate the body-frame setpoint. */
+static void velocity_reference(struct ctl *ctl, float dt_s)
+{
+    trajectory_velocity_step(&ctl->velocity, ctl->velocity_target, &ctl->config->velocity_limits,
+                             dt_s);
+    const float *v = ctl->velocity.vel;
+    const float *a = ctl->velocity.accel;
+    float s, c;
+    fmath_sincosf(ctl->ref_pose[2] + 0.5f * dt_s * v[2], &s, &c);
+    ctl->ref_pose[0] += dt_s * (c * v[0] - s * v[1]);
+    ctl->ref_pose[1] += dt_s * (s * v[0] + c * v[1]);
+    ctl->ref_pose[2] += dt_s * v[2];
+    fmath_sincosf(ctl->ref_pose[2], &s, &c);
+    /* World acceleration of a body-frame velocity: R (a + w x v). */
+    const float ax = a[0] - v[2] * v[1];
+    const float ay = a[1] + v[2] * v[0];
+    for (int k = 0; k < 3; k++) {
+        ctl->ref.pose[k] = ctl->ref_pose[k];
+    }
+    ctl->ref.vel[0] = c * v[0] - s * v[1];
+    ctl->ref.vel[1] = s * v[0] + c * v[1];
+    ctl->ref.vel[2] = v[2];
+    ctl->ref.accel[0] = c * ax - s * ay;
+    ctl->ref.accel[1] = s * ax + c * ay;
+    ctl->ref.accel[2] = a[2];
+}
+
+/* Reference of a path at path time tau advancing at rate kappa (d kappa/dt = kappa_dot). */
+static void path_reference(struct ctl *ctl, float kappa_dot, float dt_s)
+{
+    ctl->path_time_s += ctl->path_rate * dt_s;
+    struct trajectory_point p;
+    trajectory_eval(&ctl->path, ctl->path_time_s, &p);
+    const float k = ctl->path_rate;
+    for (int a = 0; a < 3; a++) {
+        ctl->ref.pose[a] = p.pose[a];
+        ctl->ref.vel[a] = k * p.vel[a];
+        ctl->ref.accel[a] = k * k * p.accel[a] + kappa_dot * p.vel[a];
+        ctl->ref_pose[a] = p.pose[a];
+    }
+}
+
+static void hold_reference(struct ctl *ctl)
+{
+    for (int a = 0; a < 3; a++) {
+        ctl->ref.pose[a] = ctl->ref_pose[a];
+        ctl->ref.vel[a] = 0.0f;
+        ctl->ref.accel[a] = 0.0f;
+    }
+}
+
+static void update_reference(struct ctl *ctl, float dt_s)
+{
+    switch (ctl->mode) {
+    case CTL_MODE_TRAJECTORY:
+        path_reference(ctl, 0.0f, dt_s);
+        if (ctl->path_time_s >= ctl->path.period_s) {
+            set_hold(ctl, ctl->ref_pose);
+        }
+        break;
+    case CTL_MODE_VELOCITY:
+        velocity_reference(ctl, dt_s);
+        break;
+    case CTL_MODE_STOPPING:
+        if (ctl->stop_from_trajectory) {
+            float kappa_dot;
+            ctl->path_rate = trajectory_stop_scale(ctl->path_rate, ctl->config->stop_decel_1_s2,
+                                                   dt_s, &kappa_dot);
+            path_reference(ctl, kappa_dot, dt_s);
+            if (ctl->path_rate == 0.0f || ctl->path_time_s >= ctl->path.period_s) {
+                set_hold(ctl, ctl->ref_pose);
+            }
+        } else {
+            velocity_reference(ctl, dt_s);
+            const float *v = ctl->velocity.vel;
+            const float *a = ctl->velocity.accel;
+            if (v[0] == 0.0f && v[1] == 0.0f && v[2] == 0.0f && a[0] == 0.0f && a[1] == 0.0f &&
+                a[2] == 0.0f) {
+                set_hold(ctl, ctl->ref_pose);
+            }
+        }
+        break;
+    case CTL_MODE_HOLD:
+    case CTL_MODE_IDLE:
+        hold_reference(ctl);
+        break;
+    }
+    if (ctl->mode == CTL_MODE_HOLD) {
+        hold_reference(ctl);
+    }
+}
+
+/*
+ * The law: commanded body acceleration from world-frame errors, then
+ * T = I_uu nu_dot_cmd + h.
+ */
+static void control_law(const struct ctl *ctl, const float rates[ROBOT_NCHAIN][3], float t[3])
+{
+    const struct ctl_gains *g = &ctl->config->gains;
+    const float *pose = ctl->est.pose;
+    const float *nu = ctl->est.nu;
+    float s, c;
+    fmath_sincosf(pose[2], &s, &c);
+
+    float ex = ctl->ref.pose[0] - pose[0];
+    float ey = ctl->ref.pose[1] - pose[1];
+    const float e_norm = fmath_hypotf(ex, ey);
+    if (e_norm > g->pos_error_max_m) {
+        const float k = g->pos_error_max_m / e_norm;
+        ex *= k;
+        ey *= k;
+    }
+    const float eh = fmath_clampf(fmath_wrap_pi(ctl->ref.pose[2] - pose[2]),
+                                  -g->heading_error_max_rad, g->heading_error_max_rad);
+    /* Present velocity in the world frame. */
+    const float vx_w = c * nu[0] - s * nu[1];
+    const float vy_w = s * nu[0] + c * nu[1];
+    const float ax_w =
+        ctl->ref.accel[0] + g->kv_1_s[0] * (ctl->ref.vel[0] - vx_w) + g->kp_1_s2[0] * ex;
+    const float ay_w =
+        ctl->ref.accel[1] + g->kv_1_s[1] * (ctl->ref.vel[1] - vy_w) + g->kp_1_s2[1] * ey;
+    const float alpha =
+        ctl->ref.accel[2] + g->kv_1_s[2] * (ctl->ref.vel[2] - nu[2]) + g->kp_1_s2[2] * eh;
+    /* Body-frame components: a_body = nu_dot + w x v. */
+    const float nu_dot[3] = {c * ax_w + s * ay_w + nu[2] * nu[1],
+                             -s * ax_w + c * ay_w - nu[2] * nu[0], alpha};
+    struct dyn_terms terms;
+    dyn_evaluate(&ctl->config->model, &ctl->est.trig, nu, rates, &terms);
+    dyn_force(&terms, nu_dot, t);
+}
+
+/*
+ * Operational force to duties: passive-joint friction taken out of T,
+ * distribution, own friction added, motor model, then one scale factor that
+ * keeps every motor within its torque and duty limits.
+ */
+static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_NPOWERED],
+                   float duty[ACTUATOR_NPOWERED])
+{
+    const struct ctl_config *cfg = ctl->config;
+    const struct actuator_params *act = &cfg->act;
+    const float *rate = ctl->est.joint_rate_rad_s;
+
+    /* Wheel 3's gear friction acts on the platform through chain 3's rows. */
+    float g3[3][3];
+    kin_inverse_jacobian(&cfg->model, &ctl->est.trig, 2, g3);
+    const float f_theta3 = actuator_friction_nm(act, ACTUATOR_DRIVE3, rate[ACTUATOR_DRIVE3]);
+    const float f_phi3 = actuator_friction_nm(act, ACTUATOR_STEER3, rate[ACTUATOR_STEER3]);
+    float t_motors[3];
+    for (int a = 0; a < 3; a++) {
+        t_motors[a] = t[a] - g3[KIN_THETA][a] * f_theta3 - g3[KIN_PHI][a] * f_phi3;
+    }
+    struct distribution_map map;
+    float tau_dist[DISTRIBUTION_NMOTOR] = {0.0f, 0.0f, 0.0f, 0.0f};
+    if (distribution_build(&cfg->model, &ctl->est.trig, &map)) {
+        distribution_apply(&map, t_motors, 0.0f, tau_dist);
+    }
+
+    float gain[ACTUATOR_NPOWERED], offset[ACTUATOR_NPOWERED];
+    float scale = 1.0f;
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        /* The motor also overcomes its own gear's friction. */
+        tau[k] = tau_dist[k] - actuator_friction_nm(act, k, rate[k]);
+        actuator_duty_affine(act, k, rate[k], &gain[k], &offset[k]);
+        const float tau_max = (k & 1u) ? act->steer_torque_max_nm : act->drive_torque_max_nm;
+        const float mag = fmath_absf(tau[k]);
+        if (mag * scale > tau_max) {
+            scale = tau_max / mag;
+        }
+        const float d_tau = gain[k] * tau[k];
+        const float room = d_tau > 0.0f ? act->duty_max - offset[k] : -act->duty_max - offset[k];
+        if (d_tau != 0.0f) {
+            /* Largest s with |offset + s d_tau| <= duty_max; none if the back-EMF alone is over. */
+            const float s_max = fmath_maxf(0.0f, room / d_tau);
+            scale = fmath_minf(scale, s_max);
+        }
+    }
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        tau[k] *= scale;
+        duty[k] = fmath_clampf(offset[k] + gain[k] * tau[k], -act->duty_max, act->duty_max);
+    }
+    return scale;
+}
+
+void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
+              struct ctl_outputs *outputs)
+{
+    const struct ctl_config *cfg = ctl->config;
+    ctl->t_s += dt_s;
+    estimator_update(&ctl->est, &cfg->est, &cfg->model, inputs->counts, inputs->index_flags,
+                     inputs->index_counts, dt_s);
+    if (inputs->command.seq != ctl->last_seq) {
+        ctl->last_seq = inputs->command.seq;
+        ctl->command_status = (uint8_t)apply_command(ctl, &inputs->command);
+    }
+    update_reference(ctl, dt_s);
+
+    uint32_t status = homed(ctl) ? CTL_STATUS_HOMED : 0u;
+    struct ctl_telemetry *tm = &outputs->telemetry;
+    float t[3] = {0.0f, 0.0f, 0.0f};
+    float tau[ACTUATOR_NPOWERED] = {0.0f, 0.0f, 0.0f, 0.0f};
+    float scale = 1.0f;
+    if (!ctl->est.valid) {
+        status |= CTL_STATUS_ESTIMATE_BAD;
+        ctl->mode = CTL_MODE_IDLE;
+    }
+    if (ctl->mode == CTL_MODE_IDLE) {
+        for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+            outputs->duty[k] = 0.0f;
+        }
+    } else {
+        float rates[ROBOT_NCHAIN][3];
+        kin_inverse(&cfg->model, &ctl->est.trig, ctl->est.nu, rates);
+        control_law(ctl, rates, t);
+        scale = drive(ctl, t, tau, outputs->duty);
+        if (scale < 1.0f) {
+            status |= CTL_STATUS_SATURATED;
+        }
+    }
+    outputs->mode = (uint8_t)ctl->mode;
+    outputs->command_status = ctl->command_status;
+    outputs->status = status;
+    for (int a = 0; a < 3; a++) {
+        tm->pose_est[a] = ctl->est.pose[a];
+        tm->pose_des[a] = ctl->ref.pose[a];
+        tm->nu_est[a] = ctl->est.nu[a];
+        tm->phi_rad[a] = ctl->est.phi_rad[a];
+        tm->force[a] = t[a];
+    }
+    tm->pose_des[2] = fmath_wrap_pi(ctl->ref.pose[2]);
+    tm->residual_m_s = ctl->est.residual_m_s;
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        tm->torque_nm[k] = tau[k];
+    }
+    tm->limit_scale = scale;
+}

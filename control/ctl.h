@@ -1,0 +1,165 @@
+/*
+ * The control step: the one pure function that the firmware's control
+ * interrupt, the host simulation, QEMU and log replay all call.
+ *
+ *   raw counts, index flags, command  ->  estimate -> reference -> law
+ *   -> distribution -> motor model -> limits  ->  four duties, mode, telemetry
+ *
+ * The law is operational-space computed torque in the body frame,
+ *   T = I_uu(phi) (nu_dot_d + Kv e_v + Kp e_p) + h(phi, nu),
+ * with the pose and velocity errors formed in the world frame and rotated
+ * into the present body frame, so they stay right while the platform turns
+ * (docs/control.md). No hardware, no globals, no allocation: everything the
+ * step knows comes in through struct ctl_inputs and goes out through
+ * struct ctl_outputs.
+ */
+#ifndef OMNICASTER_CTL_H
+#define OMNICASTER_CTL_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "actuator.h"
+#include "distribution.h"
+#include "estimator.h"
+#include "robot.h"
+#include "trajectory.h"
+
+/** Operating mode. */
+enum ctl_mode {
+    CTL_MODE_IDLE = 0,       /**< motors off (zero duty) */
+    CTL_MODE_HOLD = 1,       /**< hold the pose where the mode was entered */
+    CTL_MODE_TRAJECTORY = 2, /**< follow a circle or ellipse from the pose at the start */
+    CTL_MODE_VELOCITY = 3,   /**< follow a body-velocity setpoint (jerk limited) */
+    CTL_MODE_STOPPING = 4,   /**< decelerate along the present motion, then hold */
+};
+
+/** What a command asks for. */
+enum ctl_command_kind {
+    CTL_CMD_NONE = 0,
+    CTL_CMD_IDLE = 1,
+    CTL_CMD_HOLD = 2,
+    CTL_CMD_TRAJECTORY = 3,
+    CTL_CMD_VELOCITY = 4,
+    CTL_CMD_STOP = 5,
+};
+
+/** Result of the last command, in ctl_outputs.command_status. */
+enum ctl_command_status {
+    CTL_COMMAND_ACCEPTED = 0,
+    CTL_COMMAND_REJECTED_VALUE = 1, /**< a value out of range or not finite */
+    CTL_COMMAND_REJECTED_MODE = 2,  /**< not allowed now (for example not homed) */
+    CTL_COMMAND_REJECTED_KIND = 3,  /**< unknown command */
+};
+
+/**
+ * The present command. A command is taken once, when @c seq changes; the
+ * same seq again is no new command.
+ */
+struct ctl_command {
+    uint32_t seq;
+    uint8_t kind;       /**< enum ctl_command_kind */
+    uint8_t trajectory; /**< enum trajectory_kind, for CTL_CMD_TRAJECTORY */
+    float semi_x_m;     /**< trajectory size (R, or A), 0.1..50 m */
+    float semi_y_m;     /**< (R, or B), 0.1..50 m */
+    float period_s;     /**< 1..3600 s */
+    float velocity[3];  /**< for CTL_CMD_VELOCITY: body frame m/s, m/s, rad/s */
+};
+
+/** Everything the step reads. */
+struct ctl_inputs {
+    uint16_t counts[ACTUATOR_NJOINT];       /**< raw counters, motor order */
+    uint8_t index_flags;                    /**< bit k: index on joint k since last step */
+    uint16_t index_counts[ACTUATOR_NJOINT]; /**< counter latched at the index */
+    struct ctl_command command;
+};
+
+/** Telemetry the step wants logged. */
+struct ctl_telemetry {
+    float pose_est[3];                  /**< odometry X, Y (m), beta (rad) */
+    float pose_des[3];                  /**< reference X, Y (m), heading (rad, wrapped) */
+    float nu_est[3];                    /**< body velocity */
+    float phi_rad[3];                   /**< steering angles */
+    float residual_m_s;                 /**< least-squares residual */
+    float force[3];                     /**< operational force commanded (N, N, N m) */
+    float torque_nm[ACTUATOR_NPOWERED]; /**< joint torques after limits */
+    float limit_scale;                  /**< 1 = unlimited, < 1 = the whole command scaled down */
+};
+
+/** Everything the step writes. */
+struct ctl_outputs {
+    float duty[ACTUATOR_NPOWERED]; /**< signed duty, |duty| <= duty_max; sign = direction */
+    uint8_t mode;                  /**< enum ctl_mode */
+    uint8_t command_status;        /**< enum ctl_command_status of the last command */
+    uint32_t status;               /**< CTL_STATUS_* bits */
+    struct ctl_telemetry telemetry;
+};
+
+#define CTL_STATUS_HOMED        (1u << 0) /**< all three steering angles are absolute */
+#define CTL_STATUS_SATURATED    (1u << 1) /**< the command was scaled to a limit this step */
+#define CTL_STATUS_ESTIMATE_BAD (1u << 2) /**< the fit failed this step (non-finite input) */
+
+/** Feedback gains: per axis x, y (world, m) and heading (rad). */
+struct ctl_gains {
+    float kp_1_s2[3];
+    float kv_1_s[3];
+    float pos_error_max_m; /**< pose error is limited to this before the law */
+    float heading_error_max_rad;
+};
+
+/** Constant configuration: model, actuators, gains, limits. */
+struct ctl_config {
+    struct robot_model model; /**< the controller's model (full or platform only) */
+    struct actuator_params act;
+    struct estimator_config est;
+    struct ctl_gains gains;
+    struct trajectory_limits velocity_limits;
+    float stop_decel_1_s2; /**< path-time deceleration of a controlled stop */
+};
+
+/** Mutable state of the step. */
+struct ctl {
+    const struct ctl_config *config;
+    struct estimator est;
+    enum ctl_mode mode;
+    uint32_t last_seq;
+    uint8_t command_status;
+    float t_s;
+    struct trajectory_path path;
+    float path_time_s;
+    float path_rate; /**< kappa: path seconds per second (1 while running) */
+    struct trajectory_velocity velocity;
+    float velocity_target[3];
+    float ref_pose[3]; /**< HOLD / VELOCITY reference pose (heading unwrapped) */
+    struct trajectory_point ref;
+    bool stop_from_trajectory;
+};
+
+/**
+ * Fill @p config for the robot @p robot (already including reflected rotor
+ * inertias, see actuator_reflect_rotors()) and actuators @p act, with the
+ * documented default gains and limits (docs/control.md).
+ * @param wheel_dynamics false: the controller's model is the platform only
+ * @return false if the parameters do not check.
+ * Context: init.
+ */
+bool ctl_config_default(struct ctl_config *config, const struct robot_params *robot,
+                        const struct actuator_params *act, bool wheel_dynamics);
+
+/**
+ * Start in CTL_MODE_IDLE with the first counter reading @p counts and the
+ * robot at rest at @p pose. @p known_phi_rad: see estimator_init().
+ * Context: init.
+ */
+void ctl_init(struct ctl *ctl, const struct ctl_config *config,
+              const uint16_t counts[ACTUATOR_NJOINT], const float pose[3],
+              const float known_phi_rad[ROBOT_NCHAIN]);
+
+/**
+ * One control period of @p dt_s (1e-4..2e-3 s). Pure apart from @p ctl.
+ * Context: the control interrupt; bounded time, never blocks.
+ */
+void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
+              struct ctl_outputs *outputs);
+
+#endif /* OMNICASTER_CTL_H */

@@ -1,0 +1,195 @@
+#include "estimator.h"
+
+#include <stddef.h>
+
+#include "fmath.h"
+
+#define TWO_PI_F 6.28318530718f
+#define PI_F     3.14159265359f
+
+/* x modulo n into [0, n). */
+static int32_t wrap_counts(int32_t x, int32_t n)
+{
+    int32_t r = x % n;
+    return r < 0 ? r + n : r;
+}
+
+/* Signed difference of two 16-bit counter readings: the counters wrap. */
+static int32_t counter_delta(uint16_t now, uint16_t before)
+{
+    int32_t d = (int32_t)(uint16_t)(now - before);
+    return d >= 32768 ? d - 65536 : d;
+}
+
+/* The count whose interval [c, c + 1) holds @p counts_f (|counts_f| < 2^31). */
+static int32_t floor_counts(float counts_f)
+{
+    const int32_t c = (int32_t)counts_f; /* truncates toward zero */
+    return ((float)c > counts_f) ? c - 1 : c;
+}
+
+/* Wrap a float count into (-n/2, n/2]. */
+static float wrap_half(float x, float n)
+{
+    if (x > 0.5f * n) {
+        x -= n;
+    } else if (x <= -0.5f * n) {
+        x += n;
+    }
+    return x;
+}
+
+void estimator_configure(struct estimator_config *config, const struct actuator_params *act,
+                         float bandwidth_rad_s)
+{
+    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+        const float cpr = actuator_counts_per_joint_rev(act, k);
+        config->counts_per_rev[k] = (int32_t)cpr;
+        config->rad_per_count[k] = TWO_PI_F / cpr;
+    }
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        config->steer_index_rad[i] = act->steer_index_rad[i];
+    }
+    config->observer_bandwidth_rad_s = bandwidth_rad_s;
+    config->steer_weight = ESTIMATOR_STEER_WEIGHT;
+}
+
+/* Steering angle of chain @p i from its count and offset, in [-pi, pi). */
+static float steer_angle(const struct estimator *est, const struct estimator_config *config,
+                         unsigned i)
+{
+    const unsigned k = 2u * i + 1u;
+    const int32_t c = wrap_counts(est->joint[k].pos_counts + est->steer_offset_counts[i],
+                                  config->counts_per_rev[k]);
+    /*
+     * A count c means the angle lies in [c, c + 1) counts: its centre is the
+     * unbiased estimate (the interval's start would bias every caster's
+     * rolling direction by half a count, a drift of 3e-5 of the distance).
+     */
+    const float a = ((float)c + 0.5f) * config->rad_per_count[k];
+    return a >= PI_F ? a - TWO_PI_F : a;
+}
+
+void estimator_init(struct estimator *est, const struct estimator_config *config,
+                    const uint16_t counts[ACTUATOR_NJOINT], const float pose[3],
+                    const float known_phi_rad[ROBOT_NCHAIN])
+{
+    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+        est->joint[k].last_count = counts[k];
+        est->joint[k].pos_counts = 0;
+        est->joint[k].est_pos_counts = 0.0f;
+        est->joint[k].est_vel_counts_s = 0.0f;
+        est->joint_rate_rad_s[k] = 0.0f;
+    }
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        const unsigned k = 2u * i + 1u;
+        if (known_phi_rad != NULL) {
+            /* Offset that makes the present position read known_phi. */
+            const int32_t c =
+                floor_counts(fmath_wrap_pi(known_phi_rad[i]) / config->rad_per_count[k]);
+            est->steer_offset_counts[i] = wrap_counts(c, config->counts_per_rev[k]);
+            est->steer_homed[i] = true;
+        } else {
+            est->steer_offset_counts[i] = 0;
+            est->steer_homed[i] = false;
+        }
+        est->phi_rad[i] = steer_angle(est, config, i);
+    }
+    kin_trig_from_phi(&est->trig, est->phi_rad);
+    for (int a = 0; a < 3; a++) {
+        est->nu[a] = 0.0f;
+        est->pose[a] = pose[a];
+        est->pose_carry[a] = 0.0f;
+    }
+    est->pose[2] = fmath_wrap_pi(pose[2]);
+    est->residual_m_s = 0.0f;
+    est->valid = true;
+}
+
+/* An index pulse fixes the offset: the latched count is steer_index_rad. */
+static void home_on_index(struct estimator *est, const struct estimator_config *config, unsigned i,
+                          uint16_t count_now, uint16_t index_count)
+{
+    const unsigned k = 2u * i + 1u;
+    const int32_t n = config->counts_per_rev[k];
+    const int32_t pos_at_index =
+        wrap_counts(est->joint[k].pos_counts - counter_delta(count_now, index_count), n);
+    const int32_t index_c =
+        floor_counts(fmath_wrap_pi(config->steer_index_rad[i]) / config->rad_per_count[k]);
+    est->steer_offset_counts[i] = wrap_counts(index_c - pos_at_index, n);
+    est->steer_homed[i] = true;
+}
+
+void estimator_update(struct estimator *est, const struct estimator_config *config,
+                      const struct robot_model *model, const uint16_t counts[ACTUATOR_NJOINT],
+                      uint8_t index_flags, const uint16_t index_counts[ACTUATOR_NJOINT], float dt_s)
+{
+    const float wn = config->observer_bandwidth_rad_s;
+    const float k_pos = 2.0f * wn * dt_s;
+    const float k_vel = wn * wn * dt_s;
+    float step_rad[ACTUATOR_NJOINT];
+    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+        struct estimator_joint *j = &est->joint[k];
+        const int32_t n = config->counts_per_rev[k];
+        const float n_f = (float)n;
+        const int32_t delta = counter_delta(counts[k], j->last_count);
+        j->last_count = counts[k];
+        j->pos_counts = wrap_counts(j->pos_counts + delta, n);
+        step_rad[k] = (float)delta * config->rad_per_count[k];
+
+        /* Tracking observer: predict, then correct by the wrapped count error. */
+        float pos = j->est_pos_counts + dt_s * j->est_vel_counts_s;
+        const float err = wrap_half((float)j->pos_counts - pos, n_f);
+        pos += k_pos * err;
+        j->est_vel_counts_s += k_vel * err;
+        if (pos >= n_f) {
+            pos -= n_f;
+        } else if (pos < 0.0f) {
+            pos += n_f;
+        }
+        j->est_pos_counts = pos;
+        est->joint_rate_rad_s[k] = j->est_vel_counts_s * config->rad_per_count[k];
+    }
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        const unsigned k = 2u * i + 1u;
+        if ((index_flags & (1u << k)) != 0u) {
+            home_on_index(est, config, i, counts[k], index_counts[k]);
+        }
+        est->phi_rad[i] = steer_angle(est, config, i);
+    }
+    kin_trig_from_phi(&est->trig, est->phi_rad);
+
+    const float theta_dot[ROBOT_NCHAIN] = {est->joint_rate_rad_s[ACTUATOR_DRIVE1],
+                                           est->joint_rate_rad_s[ACTUATOR_DRIVE2],
+                                           est->joint_rate_rad_s[ACTUATOR_DRIVE3]};
+    const float phi_dot[ROBOT_NCHAIN] = {est->joint_rate_rad_s[ACTUATOR_STEER1],
+                                         est->joint_rate_rad_s[ACTUATOR_STEER2],
+                                         est->joint_rate_rad_s[ACTUATOR_STEER3]};
+    est->valid = kin_forward_ls(model, &est->trig, theta_dot, phi_dot, config->steer_weight,
+                                est->nu, &est->residual_m_s);
+
+    /*
+     * Odometry from the exact count increments (no observer lag): the same
+     * least squares gives the body-frame displacement of this step, applied
+     * at the midpoint heading.
+     */
+    const float d_theta[ROBOT_NCHAIN] = {step_rad[ACTUATOR_DRIVE1], step_rad[ACTUATOR_DRIVE2],
+                                         step_rad[ACTUATOR_DRIVE3]};
+    const float d_phi[ROBOT_NCHAIN] = {step_rad[ACTUATOR_STEER1], step_rad[ACTUATOR_STEER2],
+                                       step_rad[ACTUATOR_STEER3]};
+    float disp[3];
+    if (kin_forward_ls(model, &est->trig, d_theta, d_phi, config->steer_weight, disp, NULL)) {
+        float s, c;
+        fmath_sincosf(est->pose[2] + 0.5f * disp[2], &s, &c);
+        fmath_accumulate(&est->pose[0], &est->pose_carry[0], c * disp[0] - s * disp[1]);
+        fmath_accumulate(&est->pose[1], &est->pose_carry[1], s * disp[0] + c * disp[1]);
+        fmath_accumulate(&est->pose[2], &est->pose_carry[2], disp[2]);
+        const float wrapped = fmath_wrap_pi(est->pose[2]);
+        if (wrapped != est->pose[2]) {
+            /* A whole turn is removed; the compensation stays with the fraction. */
+            est->pose[2] = wrapped;
+        }
+    } else {
+        est->valid = false;
+    }
+}

@@ -1,0 +1,93 @@
+/*
+ * State estimation from the six encoders: joint angles and rates, absolute
+ * steering angles after homing on the index pulses, nu by least-squares
+ * forward kinematics (with its residual as the slip measure) and the world
+ * pose by odometry.
+ *
+ * Joint positions are kept as integer counts modulo one joint revolution, so
+ * endless wheel rotation never loses resolution or drifts. Rates come from a
+ * second-order tracking observer per joint (a PLL on the count): position and
+ * velocity estimates corrected by the wrapped count error with gains
+ * 2 w_n and w_n^2 (docs/control.md), stable for w_n dt < 1.
+ */
+#ifndef OMNICASTER_ESTIMATOR_H
+#define OMNICASTER_ESTIMATOR_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "actuator.h"
+#include "kinematics.h"
+#include "robot.h"
+
+/*
+ * Weight of the steering measurements in the least-squares fits: a steering
+ * angle error of one count turns into a yaw-rate error |v| / d times larger
+ * through the steering rows, so the wheels carry the fit wherever they can
+ * (docs/control.md). Measured: circle rms 1.8 mm at weight 1, see README.
+ */
+#define ESTIMATOR_STEER_WEIGHT 0.1f
+
+/** Constants derived from the actuator parameters and the observer bandwidth. */
+struct estimator_config {
+    int32_t counts_per_rev[ACTUATOR_NJOINT]; /**< per joint revolution */
+    float rad_per_count[ACTUATOR_NJOINT];
+    float steer_index_rad[ROBOT_NCHAIN];
+    float observer_bandwidth_rad_s; /**< w_n */
+    float steer_weight;             /**< weight of the steering rows in the fits (kin_forward_ls) */
+};
+
+/** One joint's observer. */
+struct estimator_joint {
+    uint16_t last_count;  /**< raw counter at the previous step */
+    int32_t pos_counts;   /**< measured position, [0, counts_per_rev) */
+    float est_pos_counts; /**< observer position, [0, counts_per_rev) */
+    float est_vel_counts_s;
+};
+
+/** Estimated state; read the public fields, change it only through the functions. */
+struct estimator {
+    struct estimator_joint joint[ACTUATOR_NJOINT];
+    int32_t steer_offset_counts[ROBOT_NCHAIN]; /**< added to pos_counts to give phi */
+    bool steer_homed[ROBOT_NCHAIN];
+    float phi_rad[ROBOT_NCHAIN]; /**< absolute steering angles, [-pi, pi) */
+    float joint_rate_rad_s[ACTUATOR_NJOINT];
+    float nu[3];          /**< body velocity (m/s, m/s, rad/s) */
+    float residual_m_s;   /**< least-squares residual, slip measure */
+    float pose[3];        /**< world X (m), Y (m), heading beta (rad, [-pi, pi)) */
+    float pose_carry[3];  /**< Kahan compensation of the pose sums (fmath_accumulate) */
+    struct kin_trig trig; /**< of phi_rad, for the rest of the step */
+    bool valid;           /**< false when the fit failed (non-finite) */
+};
+
+/**
+ * Derive @p config from checked actuator parameters and the observer's
+ * bandwidth @p bandwidth_rad_s. Context: init.
+ */
+void estimator_configure(struct estimator_config *config, const struct actuator_params *act,
+                         float bandwidth_rad_s);
+
+/**
+ * Start from the raw counters @p counts with the robot at rest at @p pose
+ * (X, Y, beta). Steering angles count from the power-up position until an
+ * index pulse homes them; @p known_phi_rad, if not NULL, declares them known
+ * (the robot was homed earlier, or a test starts homed). Context: init.
+ */
+void estimator_init(struct estimator *est, const struct estimator_config *config,
+                    const uint16_t counts[ACTUATOR_NJOINT], const float pose[3],
+                    const float known_phi_rad[ROBOT_NCHAIN]);
+
+/**
+ * Advance by one control period.
+ * @param counts        raw 16-bit counters, any wrap
+ * @param index_flags   bit k: joint k's index fired since the last step
+ * @param index_counts  counter value latched at that index (valid where flagged)
+ * @param dt_s          control period, 1e-4..2e-3 s
+ * Context: ISR (control step).
+ */
+void estimator_update(struct estimator *est, const struct estimator_config *config,
+                      const struct robot_model *model, const uint16_t counts[ACTUATOR_NJOINT],
+                      uint8_t index_flags, const uint16_t index_counts[ACTUATOR_NJOINT],
+                      float dt_s);
+
+#endif /* OMNICASTER_ESTIMATOR_H */

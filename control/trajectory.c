@@ -1,0 +1,98 @@
+#include "trajectory.h"
+
+#include "fmath.h"
+
+#define TWO_PI_F 6.28318530718f
+
+void trajectory_paper(struct trajectory_path *path, enum trajectory_kind kind, const float start[3])
+{
+    path->kind = kind;
+    if (kind == TRAJECTORY_CIRCLE) {
+        path->semi_x_m = 5.0f;
+        path->semi_y_m = 5.0f;
+        path->period_s = 60.0f;
+    } else {
+        path->semi_x_m = 3.0f;
+        path->semi_y_m = 1.0f;
+        path->period_s = 30.0f;
+    }
+    for (int a = 0; a < 3; a++) {
+        path->start[a] = start[a];
+    }
+}
+
+void trajectory_eval(const struct trajectory_path *path, float tau_s,
+                     struct trajectory_point *point)
+{
+    const float period = path->period_s;
+    const float u = fmath_clampf(tau_s / period, 0.0f, 1.0f);
+    const float u2 = u * u;
+    const float u3 = u2 * u;
+    /* The quintic of eq. (61): rest to rest, s from 0 to 2 pi. */
+    const float s = TWO_PI_F * u3 * (10.0f - 15.0f * u + 6.0f * u2);
+    const float s_dot = TWO_PI_F * 30.0f * u2 * (1.0f - 2.0f * u + u2) / period;
+    const float s_ddot = TWO_PI_F * 60.0f * u * (1.0f - 3.0f * u + 2.0f * u2) / (period * period);
+
+    float sin_s, cos_s;
+    fmath_sincosf(s, &sin_s, &cos_s);
+    const float a = path->semi_x_m;
+    const float b = path->semi_y_m;
+    /* Path in the start frame and its first two derivatives in s. */
+    const float p[2] = {a * (cos_s - 1.0f), b * sin_s};
+    const float dp[2] = {-a * sin_s, b * cos_s};
+    const float ddp[2] = {-a * cos_s, -b * sin_s};
+    const float v[2] = {dp[0] * s_dot, dp[1] * s_dot};
+    const float acc[2] = {ddp[0] * s_dot * s_dot + dp[0] * s_ddot,
+                          ddp[1] * s_dot * s_dot + dp[1] * s_ddot};
+
+    float sin_b, cos_b;
+    fmath_sincosf(path->start[2], &sin_b, &cos_b);
+    point->pose[0] = path->start[0] + cos_b * p[0] - sin_b * p[1];
+    point->pose[1] = path->start[1] + sin_b * p[0] + cos_b * p[1];
+    point->pose[2] = path->start[2] + s;
+    point->vel[0] = cos_b * v[0] - sin_b * v[1];
+    point->vel[1] = sin_b * v[0] + cos_b * v[1];
+    point->vel[2] = s_dot;
+    point->accel[0] = cos_b * acc[0] - sin_b * acc[1];
+    point->accel[1] = sin_b * acc[0] + cos_b * acc[1];
+    point->accel[2] = s_ddot;
+}
+
+void trajectory_velocity_step(struct trajectory_velocity *state, const float target[3],
+                              const struct trajectory_limits *limits, float dt_s)
+{
+    for (int axis = 0; axis < 3; axis++) {
+        const float vmax = limits->vel_max[axis];
+        const float amax = limits->accel_max[axis];
+        const float jmax = limits->jerk_max[axis];
+        const float goal = fmath_clampf(target[axis], -vmax, vmax);
+        const float err = goal - state->vel[axis];
+        /*
+         * The acceleration from which a jerk-limited ramp just reaches the
+         * goal with zero acceleration: a^2 / (2 j) = |err|.
+         */
+        float a_goal = fmath_sqrtf(2.0f * jmax * fmath_absf(err));
+        a_goal = fmath_minf(a_goal, amax);
+        if (err < 0.0f) {
+            a_goal = -a_goal;
+        }
+        const float da = fmath_clampf(a_goal - state->accel[axis], -jmax * dt_s, jmax * dt_s);
+        float accel = state->accel[axis] + da;
+        float vel = state->vel[axis] + accel * dt_s;
+        /* Land on the goal instead of stepping over it. */
+        if ((err > 0.0f && vel > goal) || (err < 0.0f && vel < goal) ||
+            (fmath_absf(err) < jmax * dt_s * dt_s * dt_s && fmath_absf(accel) < jmax * dt_s)) {
+            vel = goal;
+            accel = 0.0f;
+        }
+        state->vel[axis] = vel;
+        state->accel[axis] = accel;
+    }
+}
+
+float trajectory_stop_scale(float kappa, float decel_1_s2, float dt_s, float *kappa_dot)
+{
+    const float next = fmath_maxf(0.0f, kappa - decel_1_s2 * dt_s);
+    *kappa_dot = (next - kappa) / dt_s;
+    return next;
+}

@@ -1,0 +1,123 @@
+/*
+ * omnicaster sim --trajectory circle|ellipse [--duration S] [--rate HZ]
+ *                [--model full|platform] [--params FILE] [--out FILE.csv]
+ *                [--mass-scale F] [--period S]
+ * The controller against the simulated robot from rest (steering homed).
+ */
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+#include "sim.h"
+
+int cmd_sim(int argc, char **argv)
+{
+    struct sim_options opt;
+    sim_options_default(&opt);
+    const char *params_path = NULL;
+    const char *out_path = NULL;
+    bool have_trajectory = false;
+    float mass_scale = 1.0f;
+    for (int i = 0; i < argc; i++) {
+        const char *o = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (v == NULL) {
+            cli_error("sim: option '%.64s' needs a value", o);
+            return CLI_BAD_INPUT;
+        }
+        i++;
+        if (strcmp(o, "--trajectory") == 0) {
+            if (strcmp(v, "circle") == 0) {
+                opt.trajectory = TRAJECTORY_CIRCLE;
+            } else if (strcmp(v, "ellipse") == 0) {
+                opt.trajectory = TRAJECTORY_ELLIPSE;
+            } else {
+                cli_error("sim: --trajectory takes circle or ellipse, not '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+            have_trajectory = true;
+        } else if (strcmp(o, "--duration") == 0) {
+            if (!cli_parse_number(v, &opt.duration_s) || opt.duration_s <= 0.0f ||
+                opt.duration_s > 3600.0f) {
+                cli_error("sim: --duration takes seconds in (0, 3600]: '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+        } else if (strcmp(o, "--period") == 0) {
+            if (!cli_parse_number(v, &opt.period_s) || opt.period_s < 1.0f ||
+                opt.period_s > 3600.0f) {
+                cli_error("sim: --period takes 1 to 3600 s: '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+        } else if (strcmp(o, "--rate") == 0) {
+            if (!cli_parse_number(v, &opt.rate_hz) || opt.rate_hz < 100.0f ||
+                opt.rate_hz > 20000.0f) {
+                cli_error("sim: --rate takes 100 to 20000 Hz: '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+        } else if (strcmp(o, "--model") == 0) {
+            if (!cli_parse_model(v, &opt.controller_wheel_dynamics)) {
+                cli_error("sim: --model takes full or platform, not '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+        } else if (strcmp(o, "--params") == 0) {
+            params_path = v;
+        } else if (strcmp(o, "--out") == 0) {
+            out_path = v;
+        } else if (strcmp(o, "--mass-scale") == 0) {
+            if (!cli_parse_number(v, &mass_scale) || mass_scale < 0.1f || mass_scale > 10.0f) {
+                cli_error("sim: --mass-scale takes 0.1 to 10: '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+        } else {
+            cli_error("sim: unknown option '%.64s' (usage: omnicaster sim --trajectory "
+                      "circle|ellipse [--duration S] [--rate HZ] [--model full|platform] "
+                      "[--params FILE] [--out FILE.csv] [--mass-scale F] [--period S])",
+                      o);
+            return CLI_BAD_INPUT;
+        }
+    }
+    if (!have_trajectory) {
+        cli_error("sim: --trajectory circle|ellipse is required");
+        return CLI_BAD_INPUT;
+    }
+    if (params_path != NULL) {
+        char err[256];
+        if (params_file_load(params_path, &opt.plant, err, sizeof(err)) != 0) {
+            cli_error("%s", err);
+            return CLI_BAD_INPUT;
+        }
+    }
+    opt.controller = opt.plant;
+    sim_scale_inertia(&opt.controller, mass_scale);
+    /* The plant's substep must divide the control period. */
+    const double period = 1.0 / (double)opt.rate_hz;
+    const double n = (double)(long)(period / 1e-4 + 0.999999);
+    opt.plant_substep_s = period / n;
+    if (out_path != NULL) {
+        opt.csv = fopen(out_path, "w");
+        if (opt.csv == NULL) {
+            cli_error("sim: cannot write '%.200s'", out_path);
+            return CLI_BAD_INPUT;
+        }
+    }
+    struct sim_result res;
+    const int rc = sim_run(&opt, &res);
+    if (opt.csv != NULL && fclose(opt.csv) != 0) {
+        cli_error("sim: error writing '%.200s'", out_path);
+        return CLI_BAD_INPUT;
+    }
+    if (rc != 0) {
+        cli_error("sim: the controller's parameters do not check");
+        return CLI_BAD_INPUT;
+    }
+    printf("sim: rate_hz=%g mass_scale=%g saturated_steps=%ld max_residual_m_s=%.3g "
+           "max_heading_mrad=%.3f final_pos_mm=%.4f\n",
+           (double)opt.rate_hz, (double)mass_scale, res.saturated_steps, res.max_residual_m_s,
+           res.max_heading_mrad, res.final_pos_mm);
+    printf("result: trajectory=%s model=%s rms_pos_mm=%.4f max_pos_mm=%.4f "
+           "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s\n",
+           opt.trajectory == TRAJECTORY_CIRCLE ? "circle" : "ellipse",
+           opt.controller_wheel_dynamics ? "full" : "platform", res.rms_pos_mm, res.max_pos_mm,
+           res.rms_heading_mrad, res.max_duty, res.steps, res.plant_failed ? "plant" : "none");
+    return CLI_OK;
+}

@@ -1,0 +1,150 @@
+#include "sim.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "ctl.h"
+#include "oracle_bridge.h"
+#include "plant.h"
+
+#define DEG90_RAD 1.5707963267948966
+
+void sim_options_default(struct sim_options *options)
+{
+    memset(options, 0, sizeof(*options));
+    options->trajectory = TRAJECTORY_CIRCLE;
+    options->duration_s = 0.0f;
+    options->rate_hz = 1000.0f;
+    options->controller_wheel_dynamics = true;
+    params_file_defaults(&options->plant);
+    params_file_defaults(&options->controller);
+    options->plant_substep_s = 1e-4;
+    options->csv = NULL;
+}
+
+void sim_scale_inertia(struct params_set *set, float factor)
+{
+    struct robot_params *r = &set->robot;
+    r->m_wheel_kg *= factor;
+    r->m_link_kg *= factor;
+    r->m_platform_kg *= factor;
+    r->i_wheel_axle_kgm2 *= factor;
+    r->i_wheel_z_kgm2 *= factor;
+    r->i_link_z_kgm2 *= factor;
+    r->i_platform_z_kgm2 *= factor;
+    set->act.motor_rotor_inertia_kgm2 *= factor;
+    actuator_reflect_rotors(&set->act, r);
+}
+
+static void csv_header(FILE *csv)
+{
+    fputs("t_s,x_true_m,y_true_m,beta_true_rad,x_est_m,y_est_m,beta_est_rad,x_des_m,y_des_m,"
+          "beta_des_rad,vx_est_m_s,vy_est_m_s,w_est_rad_s,phi1_rad,phi2_rad,phi3_rad,"
+          "tau_drive1_nm,tau_steer1_nm,tau_drive2_nm,tau_steer2_nm,duty1,duty2,duty3,duty4,"
+          "residual_m_s,pos_err_mm,mode\n",
+          csv);
+}
+
+int sim_run(const struct sim_options *options, struct sim_result *result)
+{
+    memset(result, 0, sizeof(*result));
+    static struct ctl_config config; /* large; one simulation at a time */
+    if (!ctl_config_default(&config, &options->controller.robot, &options->controller.act,
+                            options->controller_wheel_dynamics)) {
+        return -1;
+    }
+    struct plant_params plant_params;
+    oracle_bridge_plant(&options->plant, &plant_params);
+    plant_params.substep_s = options->plant_substep_s;
+
+    /* At rest at the origin, casters trailing for motion along +y (SPEC section 7). */
+    const double q0[ORACLE_NQ] = {0, 0, 0, DEG90_RAD, DEG90_RAD, DEG90_RAD, 0, 0, 0};
+    const uint16_t initial_counts[6] = {12345, 40000, 65000, 3, 30000, 50000};
+    static struct plant plant;
+    if (plant_init(&plant, &plant_params, q0, NULL, initial_counts) != 0) {
+        return -1;
+    }
+    struct plant_sample sample;
+    plant_sample(&plant, &sample);
+    struct ctl ctl;
+    const float pose0[3] = {0.0f, 0.0f, 0.0f};
+    const float phi0[3] = {(float)q0[3], (float)q0[4], (float)q0[5]};
+    ctl_init(&ctl, &config, sample.counts, pose0, phi0);
+
+    struct ctl_inputs in;
+    memset(&in, 0, sizeof(in));
+    struct trajectory_path path;
+    trajectory_paper(&path, options->trajectory, pose0);
+    if (options->period_s > 0.0f) {
+        path.period_s = options->period_s;
+    }
+    in.command.seq = 1;
+    in.command.kind = CTL_CMD_TRAJECTORY;
+    in.command.trajectory = (uint8_t)options->trajectory;
+    in.command.semi_x_m = path.semi_x_m;
+    in.command.semi_y_m = path.semi_y_m;
+    in.command.period_s = path.period_s;
+
+    const float dt = 1.0f / options->rate_hz;
+    const double duration =
+        options->duration_s > 0.0f ? (double)options->duration_s : (double)path.period_s + 1.0;
+    const long steps = (long)floor(duration * (double)options->rate_hz + 0.5);
+    if (options->csv != NULL) {
+        csv_header(options->csv);
+    }
+    double sum_pos2 = 0.0, sum_head2 = 0.0;
+    for (long k = 0; k < steps; k++) {
+        plant_sample(&plant, &sample);
+        memcpy(in.counts, sample.counts, sizeof(in.counts));
+        memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
+        in.index_flags = (uint8_t)(sample.index_flags & 0x3fu);
+        struct ctl_outputs out;
+        ctl_step(&ctl, &in, dt, &out);
+
+        double x, y, beta;
+        plant_pose(&plant, &x, &y, &beta);
+        const struct ctl_telemetry *tm = &out.telemetry;
+        const double ex = x - (double)tm->pose_des[0];
+        const double ey = y - (double)tm->pose_des[1];
+        const double pos_mm = 1e3 * sqrt(ex * ex + ey * ey);
+        const double eh = remainder(beta - (double)tm->pose_des[2], 2.0 * M_PI);
+        sum_pos2 += pos_mm * pos_mm;
+        sum_head2 += 1e6 * eh * eh;
+        result->max_pos_mm = fmax(result->max_pos_mm, pos_mm);
+        result->final_pos_mm = pos_mm;
+        result->max_heading_mrad = fmax(result->max_heading_mrad, 1e3 * fabs(eh));
+        result->max_residual_m_s = fmax(result->max_residual_m_s, (double)tm->residual_m_s);
+        double duty6[6] = {0, 0, 0, 0, 0, 0};
+        for (int m = 0; m < 4; m++) {
+            duty6[m] = (double)out.duty[m];
+            result->max_duty = fmax(result->max_duty, fabs(duty6[m]));
+        }
+        if ((out.status & CTL_STATUS_SATURATED) != 0u) {
+            result->saturated_steps++;
+        }
+        if (options->csv != NULL) {
+            fprintf(options->csv,
+                    "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.5f,%.5f,%.5f,%.5f,%.5f,"
+                    "%.5f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3g,%.4f,%u\n",
+                    (double)k * (double)dt, x, y, beta, (double)tm->pose_est[0],
+                    (double)tm->pose_est[1], (double)tm->pose_est[2], (double)tm->pose_des[0],
+                    (double)tm->pose_des[1], (double)tm->pose_des[2], (double)tm->nu_est[0],
+                    (double)tm->nu_est[1], (double)tm->nu_est[2], (double)tm->phi_rad[0],
+                    (double)tm->phi_rad[1], (double)tm->phi_rad[2], (double)tm->torque_nm[0],
+                    (double)tm->torque_nm[1], (double)tm->torque_nm[2], (double)tm->torque_nm[3],
+                    duty6[0], duty6[1], duty6[2], duty6[3], (double)tm->residual_m_s, pos_mm,
+                    (unsigned)out.mode);
+        }
+        if (plant_step(&plant, duty6, (double)dt) != 0) {
+            result->plant_failed = true;
+            result->steps = k + 1;
+            break;
+        }
+        result->steps = k + 1;
+    }
+    if (result->steps > 0) {
+        result->rms_pos_mm = sqrt(sum_pos2 / (double)result->steps);
+        result->rms_heading_mrad = sqrt(sum_head2 / (double)result->steps);
+    }
+    return 0;
+}

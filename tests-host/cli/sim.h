@@ -1,0 +1,47 @@
+/*
+ * Closed loop on the host: the control step of control/ against the plant
+ * (the oracle run forward with motors and encoders), one control period at a
+ * time, exactly as the firmware's interrupt would run it.
+ */
+#ifndef OMNICASTER_SIM_H
+#define OMNICASTER_SIM_H
+
+#include <stdbool.h>
+#include <stdio.h>
+
+#include "params_file.h"
+#include "trajectory.h"
+
+struct sim_options {
+    enum trajectory_kind trajectory;
+    float duration_s;               /**< <= 0: the trajectory's period plus 1 s of hold */
+    float period_s;                 /**< <= 0: the paper's period (60 s circle, 30 s ellipse) */
+    float rate_hz;                  /**< control rate, 100..20000 */
+    bool controller_wheel_dynamics; /**< false: the controller uses the platform-only model */
+    struct params_set plant;        /**< the robot that is simulated */
+    struct params_set controller;   /**< the robot the controller believes in */
+    double plant_substep_s;         /**< RK4 substep, at most 1e-4 */
+    FILE *csv;                      /**< per-tick log, or NULL */
+};
+
+struct sim_result {
+    double rms_pos_mm, max_pos_mm; /**< true position against the reference */
+    double rms_heading_mrad, max_heading_mrad;
+    double max_duty;
+    double final_pos_mm; /**< position error at the last step */
+    double max_residual_m_s;
+    long steps;
+    long saturated_steps;
+    bool plant_failed; /**< the plant could not integrate (non-finite state) */
+};
+
+/** Defaults: paper circle, 1 kHz, full model, SPEC robot for both sides. */
+void sim_options_default(struct sim_options *options);
+
+/** Run the closed loop. @return 0, or -1 if the controller's config does not check. */
+int sim_run(const struct sim_options *options, struct sim_result *result);
+
+/** Multiply every mass and inertia of @p set by @p factor (controller mismatch studies). */
+void sim_scale_inertia(struct params_set *set, float factor);
+
+#endif /* OMNICASTER_SIM_H */

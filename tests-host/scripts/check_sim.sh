@@ -1,0 +1,84 @@
+#!/bin/sh
+# Closed-loop acceptance of the controller against the simulated robot
+# (issue 3): the numbers in README.md come from these runs.
+# Argument: the omnicaster binary (the optimized one: these are long runs).
+set -u
+bin=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+
+# run NAME ARGS...: runs in the background, result line in $tmp/NAME
+run() {
+    name=$1
+    shift
+    "$bin" sim "$@" >"$tmp/$name" 2>&1 &
+}
+
+# field NAME KEY: the value of KEY= in NAME's last two lines
+field() {
+    tail -n 2 "$tmp/$1" | tr ' ' '\n' | sed -n "s/^$2=//p" | tail -n 1
+}
+
+# check NAME EXPR: awk expression over rms, max, head, duty, sat, final
+check() {
+    name=$1
+    expr=$2
+    line=$(tail -n 1 "$tmp/$name")
+    ok=$(awk -v rms="$(field "$name" rms_pos_mm)" -v max="$(field "$name" max_pos_mm)" \
+        -v head="$(field "$name" rms_heading_mrad)" -v duty="$(field "$name" max_duty)" \
+        -v sat="$(field "$name" saturated_steps)" -v final="$(field "$name" final_pos_mm)" \
+        -v fault="$(field "$name" fault)" \
+        "BEGIN { print (fault == \"none\" && ($expr)) ? \"ok\" : \"no\" }")
+    if [ "$ok" = ok ]; then
+        echo "ok    $name: $line"
+    else
+        echo "FAIL  $name (want $expr): $(cat "$tmp/$name")"
+        fails=$((fails + 1))
+    fi
+}
+
+heavy=docs/examples/heavy-wheels.params
+
+run circle --trajectory circle
+run ellipse --trajectory ellipse
+wait
+check circle "rms <= 1 && max <= 3 && head <= 2"
+check ellipse "rms <= 2 && max <= 5"
+
+run heavy_full --trajectory ellipse --params "$heavy"
+run heavy_platform --trajectory ellipse --params "$heavy" --model platform
+wait
+check heavy_full "rms <= 2"
+check heavy_platform "rms <= 10"
+ratio=$(awk -v p="$(field heavy_platform rms_pos_mm)" -v f="$(field heavy_full rms_pos_mm)" 'BEGIN { printf "%.2f", p / f }')
+if awk -v r="$ratio" 'BEGIN { exit !(r >= 5) }'; then
+    echo "ok    heavy wheels: platform-only rms / full rms = $ratio (want >= 5)"
+else
+    echo "FAIL  heavy wheels: platform-only rms / full rms = $ratio, want >= 5"
+    fails=$((fails + 1))
+fi
+
+for rate in 500 2000; do run "rate_$rate" --trajectory circle --rate "$rate"; done
+wait
+for rate in 5000 10000; do run "rate_$rate" --trajectory circle --rate "$rate"; done
+wait
+for rate in 500 2000 5000 10000; do check "rate_$rate" "rms <= 2 && max <= 4 && head <= 2"; done
+
+run mass_0.8 --trajectory ellipse --mass-scale 0.8
+run mass_1.2 --trajectory ellipse --mass-scale 1.2
+wait
+check mass_0.8 "rms <= 3 && max <= 8"
+check mass_1.2 "rms <= 3 && max <= 8"
+
+# Four times faster than the motors can go: saturates, keeps duty within its
+# limit, and once the reference stops the robot catches up and holds.
+run saturation --trajectory circle --period 15 --duration 40
+wait
+check saturation "sat > 1000 && duty <= 0.95 && final <= 2"
+
+if [ "$fails" -ne 0 ]; then
+    echo "check_sim: $fails failed"
+    exit 1
+fi
+echo "sim: 13 closed-loop checks passed"

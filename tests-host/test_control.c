@@ -1,0 +1,373 @@
+/*
+ * control/: estimator (simulated encoders with wrap, reversal and index),
+ * trajectories, the motor model, commands and limits of the control step.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "actuator.h"
+#include "ctl.h"
+#include "distribution.h"
+#include "estimator.h"
+#include "trajectory.h"
+
+/* A simulated encoder: 16-bit counter of floor(motor angle * counts per rad). */
+static uint16_t encoder_count(double joint_rad, double gear, double counts_per_motor_rev,
+                              uint16_t offset)
+{
+    const double c = floor(joint_rad * gear * counts_per_motor_rev / (2.0 * M_PI));
+    const long long wrapped = ((long long)c % 65536 + 65536) % 65536;
+    return (uint16_t)((wrapped + offset) % 65536);
+}
+
+struct fixture {
+    struct actuator_params act;
+    struct estimator_config cfg;
+    struct robot_model model;
+};
+
+static void make_fixture(struct fixture *f)
+{
+    struct robot_params robot;
+    robot_params_default(&robot);
+    actuator_params_default(&f->act);
+    assert_int_equal(robot_model_init(&f->model, &robot, true), ROBOT_PARAMS_OK);
+    estimator_configure(&f->cfg, &f->act, 190.0f);
+}
+
+static void wheel_through_many_counter_wraps_has_no_estimate_jump(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make_fixture(&f);
+    const double gear = f.act.drive_gear_ratio, cpr = f.act.counts_per_motor_rev;
+    const double rate = 40.0; /* rad/s at the wheel: 1 m/s */
+    const float dt = 1e-3f;
+    uint16_t counts[6];
+    for (int k = 0; k < 6; k++) {
+        counts[k] = encoder_count(0.0, gear, cpr, (uint16_t)(60000 + k));
+    }
+    struct estimator est;
+    const float pose[3] = {0, 0, 0}, phi[3] = {0, 0, 0};
+    estimator_init(&est, &f.cfg, counts, pose, phi);
+    const uint16_t idx[6] = {0};
+    long wraps = 0;
+    uint16_t prev = counts[0];
+    double worst_rate_err = 0.0, angle = 0.0;
+    for (int step = 1; step <= 20000; step++) {
+        /* Drive 1 spins forward 10 s, then backward 10 s; everything else at rest. */
+        angle += (step <= 10000 ? rate : -rate) * (double)dt;
+        counts[0] = encoder_count(angle, gear, cpr, 60000);
+        if ((step <= 10000 && counts[0] < prev) || (step > 10000 && counts[0] > prev)) {
+            wraps++;
+        }
+        prev = counts[0];
+        estimator_update(&est, &f.cfg, &f.model, counts, 0, idx, dt);
+        /* Past the observer's transient (and away from the reversal) the rate is steady. */
+        if ((step > 200 && step <= 10000) || step > 10200) {
+            const double want = step <= 10000 ? rate : -rate;
+            worst_rate_err = fmax(worst_rate_err, fabs((double)est.joint_rate_rad_s[0] - want));
+        }
+        /* The position state is the count modulo one wheel turn: never out of range. */
+        assert_true(est.joint[0].pos_counts >= 0 &&
+                    est.joint[0].pos_counts < f.cfg.counts_per_rev[0]);
+    }
+    print_message("%ld 16-bit wraps; max rate error %.3g rad/s at 40 rad/s\n", wraps,
+                  worst_rate_err);
+    assert_true(wraps >= 40);
+    /* One count per step of quantization at 1 kHz is 0.08 rad/s; the observer filters it. */
+    assert_true(worst_rate_err < 0.05);
+    /* Back at the start angle (to rounding): no count was lost over 150 wraps. */
+    const int32_t pos = est.joint[0].pos_counts;
+    assert_true(pos == 0 || pos == f.cfg.counts_per_rev[0] - 1);
+}
+
+static void steering_index_homes_the_absolute_angle(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make_fixture(&f);
+    f.act.steer_index_rad[1] = 0.7f;
+    estimator_configure(&f.cfg, &f.act, 190.0f);
+    const double gear = f.act.steer_gear_ratio, cpr = f.act.counts_per_motor_rev;
+    /* Power-up at an unknown steering angle 0.3 rad with an arbitrary counter value. */
+    double phi2 = 0.3;
+    uint16_t counts[6] = {0, 0, 0, encoder_count(phi2, gear, cpr, 12345), 0, 0};
+    const uint16_t base = (uint16_t)(counts[3] - encoder_count(phi2, gear, cpr, 0));
+    struct estimator est;
+    const float pose[3] = {0, 0, 0};
+    estimator_init(&est, &f.cfg, counts, pose, NULL);
+    assert_false(est.steer_homed[1]);
+    uint16_t idx[6] = {0};
+    uint8_t flags = 0;
+    for (int step = 0; step < 1000 && !est.steer_homed[1]; step++) {
+        const double before = phi2;
+        phi2 += 0.001; /* 1 rad/s */
+        counts[3] = encoder_count(phi2, gear, cpr, base);
+        flags = 0;
+        if (before < 0.7 && phi2 >= 0.7) {
+            flags = 1u << 3;
+            idx[3] = encoder_count(0.7, gear, cpr, base);
+        }
+        estimator_update(&est, &f.cfg, &f.model, counts, flags, idx, 1e-3f);
+    }
+    assert_true(est.steer_homed[1]);
+    const double step_rad = 2.0 * M_PI / (gear * cpr);
+    print_message("after homing: phi2 %.6f, true %.6f (one count %.2g rad)\n",
+                  (double)est.phi_rad[1], phi2, step_rad);
+    assert_true(fabs((double)est.phi_rad[1] - phi2) <= step_rad);
+}
+
+static void trajectory_is_the_papers_quintic_from_rest_to_rest(void **state)
+{
+    (void)state;
+    struct trajectory_path path;
+    const float start[3] = {0, 0, 0};
+    trajectory_paper(&path, TRAJECTORY_CIRCLE, start);
+    struct trajectory_point p0, p1, ph;
+    trajectory_eval(&path, 0.0f, &p0);
+    trajectory_eval(&path, 60.0f, &p1);
+    trajectory_eval(&path, 30.0f, &ph);
+    for (int a = 0; a < 3; a++) {
+        assert_float_equal(p0.vel[a], 0.0f, 1e-6f);
+        assert_float_equal(p1.vel[a], 0.0f, 1e-5f);
+        assert_float_equal(p0.accel[a], 0.0f, 1e-6f);
+    }
+    assert_float_equal(p1.pose[2], 2.0f * (float)M_PI, 1e-5f);
+    /* Eq. (61) at t = 30 s: a3 t^3 + a4 t^4 + a5 t^5 = pi. */
+    const double t = 30.0;
+    const double beta = 20 * M_PI / pow(60, 3) * pow(t, 3) - 30 * M_PI / pow(60, 4) * pow(t, 4) +
+                        12 * M_PI / pow(60, 5) * pow(t, 5);
+    assert_float_equal(ph.pose[2], (float)beta, 1e-5f);
+    /* C = (R (cos beta - 1), R sin beta) and the motion is along the body +y axis. */
+    assert_float_equal(ph.pose[0], (float)(5.0 * (cos(beta) - 1.0)), 1e-5f);
+    const float c = cosf(ph.pose[2]), s = sinf(ph.pose[2]);
+    const float body_vx = c * ph.vel[0] + s * ph.vel[1];
+    assert_float_equal(body_vx, 0.0f, 1e-5f);
+    assert_true(-s * ph.vel[0] + c * ph.vel[1] > 0.9f);
+}
+
+static void trajectory_derivatives_match_central_differences(void **state)
+{
+    (void)state;
+    struct trajectory_path path;
+    const float start[3] = {1.0f, -2.0f, 0.5f};
+    trajectory_paper(&path, TRAJECTORY_ELLIPSE, start);
+    double worst_v = 0.0, worst_a = 0.0;
+    for (int k = 1; k < 300; k++) {
+        const float t = 0.1f * (float)k, h = 0.01f;
+        struct trajectory_point pm, p, pp;
+        trajectory_eval(&path, t - h, &pm);
+        trajectory_eval(&path, t, &p);
+        trajectory_eval(&path, t + h, &pp);
+        for (int a = 0; a < 3; a++) {
+            worst_v = fmax(worst_v, fabs((double)((pp.pose[a] - pm.pose[a]) / (2 * h) - p.vel[a])));
+            worst_a = fmax(worst_a, fabs((double)((pp.vel[a] - pm.vel[a]) / (2 * h) - p.accel[a])));
+        }
+    }
+    print_message("ellipse: max |dpose/dt - vel| %.3g, max |dvel/dt - accel| %.3g\n", worst_v,
+                  worst_a);
+    assert_true(worst_v < 2e-3);
+    assert_true(worst_a < 2e-3);
+}
+
+static void velocity_setpoint_respects_acceleration_and_jerk_limits(void **state)
+{
+    (void)state;
+    const struct trajectory_limits lim = {
+        {1.0f, 1.0f, 2.0f}, {1.0f, 1.0f, 4.0f}, {5.0f, 5.0f, 20.0f}};
+    struct trajectory_velocity v;
+    memset(&v, 0, sizeof(v));
+    const float target[3] = {0.8f, -0.5f, 5.0f}; /* w beyond its limit: clamped to 2 */
+    const float dt = 1e-3f;
+    float prev_a[3] = {0, 0, 0};
+    for (int step = 0; step < 5000; step++) {
+        trajectory_velocity_step(&v, target, &lim, dt);
+        for (int a = 0; a < 3; a++) {
+            assert_true(fabsf(v.accel[a]) <= lim.accel_max[a] * 1.0001f);
+            /* Jerk is bounded except where the ramp lands on its goal. */
+            if (v.accel[a] != 0.0f) {
+                assert_true(fabsf(v.accel[a] - prev_a[a]) <= lim.jerk_max[a] * dt * 1.001f);
+            }
+            prev_a[a] = v.accel[a];
+        }
+    }
+    assert_float_equal(v.vel[0], 0.8f, 1e-6f);
+    assert_float_equal(v.vel[1], -0.5f, 1e-6f);
+    assert_float_equal(v.vel[2], 2.0f, 1e-6f);
+}
+
+static void motor_model_inverts_the_dc_motor_equation(void **state)
+{
+    (void)state;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    /* V = R i + Kt N omega, i = tau / (N Kt): drive joint at 30 rad/s delivering 0.2 N m. */
+    const float tau = 0.2f, omega = 30.0f;
+    const float n = act.drive_gear_ratio, kt = act.motor_kt_nm_a;
+    const float want =
+        (act.motor_resistance_ohm * tau / (n * kt) + kt * n * omega) / act.bus_voltage_v;
+    assert_float_equal(actuator_duty(&act, ACTUATOR_DRIVE1, tau, omega), want, 1e-6f);
+    /* The steering joints use their own gear. */
+    const float ns = act.steer_gear_ratio;
+    assert_float_equal(actuator_duty(&act, ACTUATOR_STEER2, 0.0f, 1.0f),
+                       kt * ns / act.bus_voltage_v, 1e-6f);
+    assert_float_equal(actuator_friction_nm(&act, ACTUATOR_DRIVE3, 5.0f), 0.0f, 0.0f);
+}
+
+/* A control step at rest with a given command; returns the outputs. */
+static void step_with(struct ctl *ctl, const struct ctl_command *cmd, struct ctl_outputs *out)
+{
+    struct ctl_inputs in;
+    memset(&in, 0, sizeof(in));
+    for (int k = 0; k < 6; k++) {
+        in.counts[k] = ctl->est.joint[k].last_count;
+    }
+    in.command = *cmd;
+    ctl_step(ctl, &in, 1e-3f, out);
+}
+
+/* A controller of the default robot at rest at the origin, with @p act. */
+static void make_ctl(struct ctl *ctl, struct ctl_config *cfg, const struct actuator_params *act,
+                     const float *known_phi)
+{
+    struct robot_params robot;
+    robot_params_default(&robot);
+    assert_true(ctl_config_default(cfg, &robot, act, true));
+    const uint16_t counts[6] = {1, 2, 3, 4, 5, 6};
+    const float pose[3] = {0, 0, 0};
+    ctl_init(ctl, cfg, counts, pose, known_phi);
+}
+
+static void out_of_range_commands_are_rejected_and_change_nothing(void **state)
+{
+    (void)state;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    struct ctl ctl;
+    const float phi[3] = {1.57f, 1.57f, 1.57f};
+    make_ctl(&ctl, &cfg, &act, phi);
+    struct ctl_outputs out;
+    struct ctl_command cmd = {0};
+    cmd.seq = 1;
+    cmd.kind = CTL_CMD_VELOCITY;
+    cmd.velocity[0] = 5.0f; /* beyond 1 m/s */
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_VALUE);
+    assert_int_equal(out.mode, CTL_MODE_IDLE);
+    cmd.seq = 2;
+    cmd.velocity[0] = NAN;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_VALUE);
+    cmd.seq = 3;
+    cmd.kind = 77;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_KIND);
+    cmd.seq = 4;
+    cmd.kind = CTL_CMD_TRAJECTORY;
+    cmd.trajectory = TRAJECTORY_CIRCLE;
+    cmd.semi_x_m = 5.0f;
+    cmd.semi_y_m = 5.0f;
+    cmd.period_s = 0.5f; /* below 1 s */
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_VALUE);
+    assert_int_equal(out.mode, CTL_MODE_IDLE);
+    for (int m = 0; m < 4; m++) {
+        assert_float_equal(out.duty[m], 0.0f, 0.0f);
+    }
+    /* A valid one is taken once: the same seq again is no new command. */
+    cmd.seq = 5;
+    cmd.period_s = 60.0f;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_ACCEPTED);
+    assert_int_equal(out.mode, CTL_MODE_TRAJECTORY);
+    cmd.kind = CTL_CMD_IDLE;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.mode, CTL_MODE_TRAJECTORY);
+}
+
+static void unhomed_robot_refuses_to_move(void **state)
+{
+    (void)state;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    struct ctl ctl;
+    make_ctl(&ctl, &cfg, &act, NULL);
+    struct ctl_outputs out;
+    struct ctl_command cmd = {0};
+    cmd.seq = 1;
+    cmd.kind = CTL_CMD_VELOCITY;
+    cmd.velocity[1] = 0.2f;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_MODE);
+    assert_int_equal(out.status & CTL_STATUS_HOMED, 0);
+}
+
+static void saturated_command_keeps_its_direction(void **state)
+{
+    (void)state;
+    /* A pose error far beyond what the motors deliver: scaled, not clipped. */
+    struct actuator_params act;
+    actuator_params_default(&act);
+    act.drive_torque_max_nm = 0.05f; /* make the torque limit bind */
+    static struct ctl_config cfg;
+    struct ctl ctl;
+    const float phi[3] = {1.5707964f, 1.5707964f, 1.5707964f};
+    make_ctl(&ctl, &cfg, &act, phi);
+    cfg.gains.kp_1_s2[1] = 1e4f; /* a large pose error demand */
+    struct ctl_outputs out;
+    struct ctl_command cmd = {0};
+    cmd.seq = 1;
+    cmd.kind = CTL_CMD_HOLD;
+    step_with(&ctl, &cmd, &out);
+    ctl.ref_pose[1] = 0.04f; /* 4 cm behind */
+    step_with(&ctl, &cmd, &out);
+    assert_true((out.status & CTL_STATUS_SATURATED) != 0u);
+    assert_true(out.telemetry.limit_scale < 1.0f && out.telemetry.limit_scale > 0.0f);
+    /* Every torque was scaled by the same factor: |tau_k| <= limit and the ratios unchanged. */
+    double biggest = 0.0;
+    for (int m = 0; m < 4; m++) {
+        const double lim = (m & 1) ? act.steer_torque_max_nm : act.drive_torque_max_nm;
+        assert_true(fabs((double)out.telemetry.torque_nm[m]) <= lim * 1.0001);
+        biggest = fmax(biggest, fabs((double)out.telemetry.torque_nm[m]) / lim);
+        assert_true(fabs((double)out.duty[m]) <= (double)act.duty_max);
+    }
+    assert_true(biggest > 0.999);
+    /* The scaled torques produce the demanded force times the scale: direction kept. */
+    const float scale = out.telemetry.limit_scale;
+    struct distribution_map map;
+    assert_true(distribution_build(&cfg.model, &ctl.est.trig, &map));
+    for (int a = 0; a < 3; a++) {
+        double back = 0.0;
+        for (int m = 0; m < 4; m++) {
+            back += (double)map.g_a[m][a] * (double)out.telemetry.torque_nm[m];
+        }
+        assert_true(fabs(back - (double)(scale * out.telemetry.force[a])) <
+                    1e-4 * fabs((double)out.telemetry.force[1]) + 1e-6);
+    }
+    assert_true(out.telemetry.force[1] > 0.0f);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(wheel_through_many_counter_wraps_has_no_estimate_jump),
+        cmocka_unit_test(steering_index_homes_the_absolute_angle),
+        cmocka_unit_test(trajectory_is_the_papers_quintic_from_rest_to_rest),
+        cmocka_unit_test(trajectory_derivatives_match_central_differences),
+        cmocka_unit_test(velocity_setpoint_respects_acceleration_and_jerk_limits),
+        cmocka_unit_test(motor_model_inverts_the_dc_motor_equation),
+        cmocka_unit_test(out_of_range_commands_are_rejected_and_change_nothing),
+        cmocka_unit_test(unhomed_robot_refuses_to_move),
+        cmocka_unit_test(saturated_command_keeps_its_direction),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
