@@ -1,7 +1,7 @@
 /*
  * omnicaster sim --trajectory circle|ellipse [--duration S] [--rate HZ]
  *                [--model full|platform] [--params FILE] [--out FILE.csv]
- *                [--mass-scale F] [--period S]
+ *                [--mass-scale F] [--period S] [--stop-at S]
  * The controller against the simulated robot from rest (steering homed).
  */
 #include <stdio.h>
@@ -48,6 +48,12 @@ int cmd_sim(int argc, char **argv)
                 cli_error("sim: --period takes 1 to 3600 s: '%.32s'", v);
                 return CLI_BAD_INPUT;
             }
+        } else if (strcmp(o, "--stop-at") == 0) {
+            if (!cli_parse_number(v, &opt.stop_at_s) || opt.stop_at_s <= 0.0f ||
+                opt.stop_at_s > 3600.0f) {
+                cli_error("sim: --stop-at takes seconds in (0, 3600]: '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
         } else if (strcmp(o, "--rate") == 0) {
             if (!cli_parse_number(v, &opt.rate_hz) || opt.rate_hz < 100.0f ||
                 opt.rate_hz > 20000.0f) {
@@ -69,10 +75,11 @@ int cmd_sim(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error("sim: unknown option '%.64s' (usage: omnicaster sim --trajectory "
-                      "circle|ellipse [--duration S] [--rate HZ] [--model full|platform] "
-                      "[--params FILE] [--out FILE.csv] [--mass-scale F] [--period S])",
-                      o);
+            cli_error(
+                "sim: unknown option '%.64s' (usage: omnicaster sim --trajectory "
+                "circle|ellipse [--duration S] [--rate HZ] [--model full|platform] "
+                "[--params FILE] [--out FILE.csv] [--mass-scale F] [--period S] [--stop-at S])",
+                o);
             return CLI_BAD_INPUT;
         }
     }
@@ -111,9 +118,11 @@ int cmd_sim(int argc, char **argv)
         return CLI_BAD_INPUT;
     }
     printf("sim: rate_hz=%g mass_scale=%g saturated_steps=%ld max_residual_m_s=%.3g "
-           "max_heading_mrad=%.3f final_pos_mm=%.4f\n",
+           "max_heading_mrad=%.3f final_pos_mm=%.4f final_speed_m_s=%.2g "
+           "final_steer_rate_rad_s=%.2g final_mode=%d\n",
            (double)opt.rate_hz, (double)mass_scale, res.saturated_steps, res.max_residual_m_s,
-           res.max_heading_mrad, res.final_pos_mm);
+           res.max_heading_mrad, res.final_pos_mm, res.final_speed_m_s, res.final_steer_rate_rad_s,
+           res.final_mode);
     printf("result: trajectory=%s model=%s rms_pos_mm=%.4f max_pos_mm=%.4f "
            "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s\n",
            opt.trajectory == TRAJECTORY_CIRCLE ? "circle" : "ellipse",

@@ -98,8 +98,14 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         memcpy(in.counts, sample.counts, sizeof(in.counts));
         memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
         in.index_flags = (uint8_t)(sample.index_flags & 0x3fu);
+        if (options->stop_at_s > 0.0f && in.command.kind != CTL_CMD_STOP &&
+            (double)k * (double)dt >= (double)options->stop_at_s) {
+            in.command.seq++;
+            in.command.kind = CTL_CMD_STOP;
+        }
         struct ctl_outputs out;
         ctl_step(&ctl, &in, dt, &out);
+        result->final_mode = out.mode;
 
         double x, y, beta;
         plant_pose(&plant, &x, &y, &beta);
@@ -142,6 +148,11 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         }
         result->steps = k + 1;
     }
+    double q[ORACLE_NQ], nu[3], angle[6], rate[6];
+    plant_state(&plant, q, nu);
+    plant_joints(&plant, angle, rate);
+    result->final_speed_m_s = sqrt(nu[0] * nu[0] + nu[1] * nu[1]);
+    result->final_steer_rate_rad_s = fmax(fabs(rate[1]), fmax(fabs(rate[3]), fabs(rate[5])));
     if (result->steps > 0) {
         result->rms_pos_mm = sqrt(sum_pos2 / (double)result->steps);
         result->rms_heading_mrad = sqrt(sum_head2 / (double)result->steps);

@@ -16,6 +16,7 @@ struct sim_options {
     enum trajectory_kind trajectory;
     float duration_s;               /**< <= 0: the trajectory's period plus 1 s of hold */
     float period_s;                 /**< <= 0: the paper's period (60 s circle, 30 s ellipse) */
+    float stop_at_s;                /**< > 0: send the stop command at this time */
     float rate_hz;                  /**< control rate, 100..20000 */
     bool controller_wheel_dynamics; /**< false: the controller uses the platform-only model */
     struct params_set plant;        /**< the robot that is simulated */
@@ -28,7 +29,10 @@ struct sim_result {
     double rms_pos_mm, max_pos_mm; /**< true position against the reference */
     double rms_heading_mrad, max_heading_mrad;
     double max_duty;
-    double final_pos_mm; /**< position error at the last step */
+    double final_pos_mm;           /**< position error at the last step */
+    double final_speed_m_s;        /**< true platform speed at the last step */
+    double final_steer_rate_rad_s; /**< largest true steering rate at the last step */
+    int final_mode;                /**< enum ctl_mode at the last step */
     double max_residual_m_s;
     long steps;
     long saturated_steps;

@@ -113,6 +113,20 @@ expect_bad "impulse speed" "--speed takes" -- impulse --phi 0,0,0 --speed nan
 expect_bad "impulse dangling option" "needs a value" -- impulse --phi
 expect_bad "impulse bad params" "$tmp/bad.params:2" -- impulse --phi 0,0,0 --params "$tmp/bad.params"
 expect_bad "bench bad seconds" "--seconds takes" -- bench --seconds 0
+expect_bad "sim no trajectory" "--trajectory circle|ellipse is required" -- sim
+expect_bad "sim bad trajectory" "--trajectory takes circle or ellipse" -- sim --trajectory square
+expect_bad "sim bad rate" "--rate takes 100 to 20000 Hz" -- sim --trajectory circle --rate 5
+expect_bad "sim bad duration" "--duration takes" -- sim --trajectory circle --duration -1
+expect_bad "sim bad params" "$tmp/bad.params:2" -- sim --trajectory circle --params "$tmp/bad.params"
+expect_bad "sim unwritable out" "cannot write" -- sim --trajectory circle --duration 0.01 --out /nonexistent/x.csv
+
+# A short closed loop through the command line: the result line and the CSV.
+checks=$((checks + 1))
+"$bin" sim --trajectory ellipse --duration 0.5 --out "$tmp/sim.csv" >"$tmp/out" 2>"$tmp/err"
+if [ $? -ne 0 ] || ! tail -n 1 "$tmp/out" | grep -Eq '^result: trajectory=ellipse model=full rms_pos_mm=[0-9.]+ max_pos_mm=[0-9.]+ rms_heading_mrad=[0-9.]+ max_duty=[0-9.]+ steps=500 fault=none$' ||
+    [ "$(wc -l <"$tmp/sim.csv")" -ne 501 ]; then
+    fail "sim short run: $(cat "$tmp/out" "$tmp/err" | head -c 400)"
+fi
 
 if [ "$fails" -ne 0 ]; then
     echo "check_cli: $fails of $checks checks failed"

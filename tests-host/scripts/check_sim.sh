@@ -20,7 +20,8 @@ field() {
     tail -n 2 "$tmp/$1" | tr ' ' '\n' | sed -n "s/^$2=//p" | tail -n 1
 }
 
-# check NAME EXPR: awk expression over rms, max, head, duty, sat, final
+# check NAME EXPR: awk expression over rms, max, head, duty, sat, final,
+# speed, steer (final true speed and steering rate) and mode (final mode)
 check() {
     name=$1
     expr=$2
@@ -28,7 +29,8 @@ check() {
     ok=$(awk -v rms="$(field "$name" rms_pos_mm)" -v max="$(field "$name" max_pos_mm)" \
         -v head="$(field "$name" rms_heading_mrad)" -v duty="$(field "$name" max_duty)" \
         -v sat="$(field "$name" saturated_steps)" -v final="$(field "$name" final_pos_mm)" \
-        -v fault="$(field "$name" fault)" \
+        -v fault="$(field "$name" fault)" -v speed="$(field "$name" final_speed_m_s)" \
+        -v steer="$(field "$name" final_steer_rate_rad_s)" -v mode="$(field "$name" final_mode)" \
         "BEGIN { print (fault == \"none\" && ($expr)) ? \"ok\" : \"no\" }")
     if [ "$ok" = ok ]; then
         echo "ok    $name: $line"
@@ -77,8 +79,16 @@ run saturation --trajectory circle --period 15 --duration 40
 wait
 check saturation "sat > 1000 && duty <= 0.95 && final <= 2"
 
+# A stop mid-lap: decelerates along the path, then holds (mode 1) at rest
+# with the steering still; realistic motors (rotor inertia, gear friction).
+run stop --trajectory circle --stop-at 20 --duration 30
+run realistic --trajectory circle --params docs/examples/realistic-motors.params
+wait
+check stop "max <= 3 && final <= 0.1 && speed <= 1e-4 && steer <= 1e-3 && mode == 1"
+check realistic "rms <= 1 && max <= 3 && head <= 2"
+
 if [ "$fails" -ne 0 ]; then
     echo "check_sim: $fails failed"
     exit 1
 fi
-echo "sim: 13 closed-loop checks passed"
+echo "sim: 15 closed-loop checks passed"
