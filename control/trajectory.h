@@ -58,7 +58,8 @@ struct trajectory_velocity {
 
 /**
  * Move @p state one step toward @p target (body frame, clamped to the limits)
- * with bounded acceleration and jerk; arrives without overshoot.
+ * with bounded acceleration and jerk; it lands on the target instead of
+ * stepping past it.
  * Context: ISR-safe.
  */
 void trajectory_velocity_step(struct trajectory_velocity *state, const float target[3],
@@ -66,7 +67,7 @@ void trajectory_velocity_step(struct trajectory_velocity *state, const float tar
 
 /**
  * Time scaling for a controlled stop: the rate of path time kappa goes from
- * its value to 0 with |d kappa/dt| <= decel_1_s2 (and a smooth start).
+ * its value to 0 at the constant rate d kappa/dt = -decel_1_s2.
  * Returns the new kappa; *kappa_dot receives its rate.
  * Context: ISR-safe.
  */
