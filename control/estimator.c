@@ -165,8 +165,9 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
     const float phi_dot[ROBOT_NCHAIN] = {est->joint_rate_rad_s[ACTUATOR_STEER1],
                                          est->joint_rate_rad_s[ACTUATOR_STEER2],
                                          est->joint_rate_rad_s[ACTUATOR_STEER3]};
-    est->valid = kin_forward_ls(model, &est->trig, theta_dot, phi_dot, config->steer_weight,
-                                est->nu, &est->residual_m_s);
+    struct kin_ls ls;
+    kin_ls_prepare(model, &est->trig, config->steer_weight, &ls);
+    est->valid = kin_ls_solve(&ls, theta_dot, phi_dot, est->nu, &est->residual_m_s);
 
     /*
      * Odometry from the exact count increments (no observer lag): the same
@@ -178,7 +179,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
     const float d_phi[ROBOT_NCHAIN] = {step_rad[ACTUATOR_STEER1], step_rad[ACTUATOR_STEER2],
                                        step_rad[ACTUATOR_STEER3]};
     float disp[3];
-    if (kin_forward_ls(model, &est->trig, d_theta, d_phi, config->steer_weight, disp, NULL)) {
+    if (kin_ls_solve(&ls, d_theta, d_phi, disp, NULL)) {
         float s, c;
         fmath_sincosf(est->pose[2] + 0.5f * disp[2], &s, &c);
         fmath_accumulate(&est->pose[0], &est->pose_carry[0], c * disp[0] - s * disp[1]);

@@ -137,53 +137,62 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
     }
 }
 
-bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig,
-                    const float theta_dot_rad_s[ROBOT_NCHAIN],
-                    const float phi_dot_rad_s[ROBOT_NCHAIN], float steer_weight, float nu[3],
-                    float *residual_m_s)
+bool kin_ls_prepare(const struct robot_model *model, const struct kin_trig *trig,
+                    float steer_weight, struct kin_ls *ls)
 {
     /*
      * Scaled measurement rows (m/s): r theta_dot = e . v_A and
-     * d phi_dot = d w - n . v_A. Accumulate the normal equations.
+     * d phi_dot = d w - n . v_A; the normal matrix depends on phi only.
      */
-    float rows[2 * ROBOT_NCHAIN][3];
-    float meas[2 * ROBOT_NCHAIN];
     float normal[3][3];
-    float rhs[3];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         const float s = trig->sin_phi[i];
         const float c = trig->cos_phi[i];
         const float ax = model->anchor_x_m[i];
         const float ay = model->anchor_y_m[i];
-        float *wheel = rows[2 * i];
-        float *steer = rows[2 * i + 1];
+        float *wheel = ls->rows[2 * i];
+        float *steer = ls->rows[2 * i + 1];
         wheel[0] = c;
         wheel[1] = -s;
         wheel[2] = -(c * ay + s * ax);
         steer[0] = steer_weight * s;
         steer[1] = steer_weight * c;
         steer[2] = steer_weight * (model->d_m - (s * ay - c * ax));
-        meas[2 * i] = model->r_m * theta_dot_rad_s[i];
-        meas[2 * i + 1] = steer_weight * model->d_m * phi_dot_rad_s[i];
     }
     for (int a = 0; a < 3; a++) {
-        float sum = 0.0f;
-        for (unsigned k = 0; k < 2 * ROBOT_NCHAIN; k++) {
-            sum += rows[k][a] * meas[k];
-        }
-        rhs[a] = sum;
         for (int b = a; b < 3; b++) {
-            sum = 0.0f;
+            float sum = 0.0f;
             for (unsigned k = 0; k < 2 * ROBOT_NCHAIN; k++) {
-                sum += rows[k][a] * rows[k][b];
+                sum += ls->rows[k][a] * ls->rows[k][b];
             }
             normal[a][b] = sum;
         }
     }
-    float normal_inv[3][3];
-    bool ok = mat3_sym_inverse(normal, normal_inv);
+    ls->r_m = model->r_m;
+    ls->weighted_d_m = steer_weight * model->d_m;
+    ls->ok = mat3_sym_inverse(normal, ls->normal_inv);
+    return ls->ok;
+}
+
+bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
+                  const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s)
+{
+    float meas[2 * ROBOT_NCHAIN];
+    float rhs[3];
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        meas[2 * i] = ls->r_m * theta_dot_rad_s[i];
+        meas[2 * i + 1] = ls->weighted_d_m * phi_dot_rad_s[i];
+    }
+    for (int a = 0; a < 3; a++) {
+        float sum = 0.0f;
+        for (unsigned k = 0; k < 2 * ROBOT_NCHAIN; k++) {
+            sum += ls->rows[k][a] * meas[k];
+        }
+        rhs[a] = sum;
+    }
+    bool ok = ls->ok;
     if (ok) {
-        mat3_mul_vec(normal_inv, rhs, nu);
+        mat3_mul_vec(ls->normal_inv, rhs, nu);
         ok = fmath_isfinitef(nu[0]) && fmath_isfinitef(nu[1]) && fmath_isfinitef(nu[2]);
     }
     if (!ok) {
@@ -196,10 +205,20 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
     if (residual_m_s != NULL) {
         float sum_sq = 0.0f;
         for (unsigned k = 0; k < 2 * ROBOT_NCHAIN; k++) {
-            const float e = meas[k] - vec3_dot(rows[k], nu);
+            const float e = meas[k] - vec3_dot(ls->rows[k], nu);
             sum_sq += e * e;
         }
         *residual_m_s = fmath_sqrtf(sum_sq);
     }
     return true;
+}
+
+bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig,
+                    const float theta_dot_rad_s[ROBOT_NCHAIN],
+                    const float phi_dot_rad_s[ROBOT_NCHAIN], float steer_weight, float nu[3],
+                    float *residual_m_s)
+{
+    struct kin_ls ls;
+    kin_ls_prepare(model, trig, steer_weight, &ls);
+    return kin_ls_solve(&ls, theta_dot_rad_s, phi_dot_rad_s, nu, residual_m_s);
 }

@@ -105,4 +105,27 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
                     const float phi_dot_rad_s[ROBOT_NCHAIN], float steer_weight, float nu[3],
                     float *residual_m_s);
 
+/** The fit of kin_forward_ls() at one configuration, for several right-hand sides. */
+struct kin_ls {
+    float rows[2 * ROBOT_NCHAIN][3]; /**< weighted measurement rows */
+    float normal_inv[3][3];
+    float r_m, weighted_d_m;
+    bool ok; /**< false: the normal matrix was not invertible (non-finite phi) */
+};
+
+/**
+ * Build the fit of kin_forward_ls() for steering angles @p trig once, so that
+ * the control step solves it for the rates and for the odometry increments
+ * without building the normal matrix twice. @return ls->ok. Context: ISR-safe.
+ */
+bool kin_ls_prepare(const struct robot_model *model, const struct kin_trig *trig,
+                    float steer_weight, struct kin_ls *ls);
+
+/**
+ * Solve a prepared fit; arguments and result as kin_forward_ls().
+ * Context: ISR-safe.
+ */
+bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
+                  const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s);
+
 #endif /* OMNICASTER_KINEMATICS_H */
