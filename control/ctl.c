@@ -35,6 +35,11 @@ bool ctl_config_default(struct ctl_config *config, const struct robot_params *ro
     config->velocity_limits.accel_max[2] = 4.0f;
     config->velocity_limits.jerk_max[2] = 20.0f;
     config->stop_decel_1_s2 = 0.5f;
+    config->homing.steer_rate_rad_s = 1.0f;
+    config->homing.rate_gain_nm_s = 0.1f;
+    config->homing.circle_radius_m = 0.03f;
+    config->homing.circle_rate_rad_s = 1.5f;
+    config->homing.phase_timeout_s = 20.0f;
     return true;
 }
 
@@ -62,7 +67,11 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
     ctl->path_time_s = 0.0f;
     ctl->path_rate = 0.0f;
     ctl->stop_from_trajectory = false;
+    ctl->homing_phase = 0;
+    ctl->homing_time_s = 0.0f;
+    ctl->homing_failed = false;
     for (int a = 0; a < 3; a++) {
+        ctl->homing_start[a] = pose[a];
         ctl->velocity_target[a] = 0.0f;
         ctl->ref.pose[a] = pose[a];
         ctl->ref.vel[a] = 0.0f;
@@ -85,7 +94,7 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
 {
     const struct ctl_config *cfg = ctl->config;
     const bool moving = ctl->mode == CTL_MODE_TRAJECTORY || ctl->mode == CTL_MODE_VELOCITY ||
-                        ctl->mode == CTL_MODE_STOPPING;
+                        ctl->mode == CTL_MODE_STOPPING || ctl->mode == CTL_MODE_HOMING;
     switch (cmd->kind) {
     case CTL_CMD_NONE:
         return CTL_COMMAND_ACCEPTED;
@@ -136,7 +145,20 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
             ctl->velocity_target[a] = cmd->velocity[a];
         }
         return CTL_COMMAND_ACCEPTED;
+    case CTL_CMD_HOME:
+        if (moving) {
+            return CTL_COMMAND_REJECTED_MODE;
+        }
+        ctl->mode = CTL_MODE_HOMING;
+        ctl->homing_phase = 0;
+        ctl->homing_time_s = 0.0f;
+        ctl->homing_failed = false;
+        return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_STOP:
+        if (ctl->mode == CTL_MODE_HOMING) {
+            ctl->mode = CTL_MODE_IDLE; /* homing has no path to stop along: motors off */
+            return CTL_COMMAND_ACCEPTED;
+        }
         if (ctl->mode == CTL_MODE_TRAJECTORY) {
             ctl->mode = CTL_MODE_STOPPING;
             ctl->stop_from_trajectory = true;
@@ -204,6 +226,82 @@ static void hold_reference(struct ctl *ctl)
     }
 }
 
+/*
+ * Homing (docs/control.md): phases 0 and 1 swivel caster 1, then caster 2,
+ * with a rate servo on the (relative) steering encoder until its index
+ * fires; phase 2, with two casters known, translates the platform on a small
+ * circle without turning it, which swivels caster 3 through a full turn and
+ * across its index. Then HOLD.
+ */
+static void homing_advance(struct ctl *ctl, float dt_s)
+{
+    ctl->homing_time_s += dt_s;
+    while (ctl->homing_phase < 3u && ctl->est.steer_homed[ctl->homing_phase]) {
+        ctl->homing_phase++;
+        ctl->homing_time_s = 0.0f;
+        for (int a = 0; a < 3; a++) {
+            ctl->homing_start[a] = ctl->est.pose[a];
+        }
+    }
+    if (ctl->homing_phase >= 3u) {
+        set_hold(ctl, ctl->est.pose);
+        return;
+    }
+    if (ctl->homing_time_s > ctl->config->homing.phase_timeout_s) {
+        ctl->homing_failed = true;
+        ctl->mode = CTL_MODE_IDLE;
+    }
+}
+
+/* Phase 2's reference: a circle of translation, started smoothly over 1 s. */
+static void homing_reference(struct ctl *ctl)
+{
+    const float rho = ctl->config->homing.circle_radius_m;
+    const float omega = ctl->config->homing.circle_rate_rad_s;
+    const float ramp_s = 1.0f;
+    const float t = ctl->homing_time_s;
+    float th, th_dot, th_ddot;
+    if (t < ramp_s) {
+        th = 0.5f * omega * t * t / ramp_s;
+        th_dot = omega * t / ramp_s;
+        th_ddot = omega / ramp_s;
+    } else {
+        th = omega * (t - 0.5f * ramp_s);
+        th_dot = omega;
+        th_ddot = 0.0f;
+    }
+    float s, c;
+    fmath_sincosf(th, &s, &c);
+    ctl->ref.pose[0] = ctl->homing_start[0] + rho * (c - 1.0f);
+    ctl->ref.pose[1] = ctl->homing_start[1] + rho * s;
+    ctl->ref.pose[2] = ctl->homing_start[2];
+    ctl->ref.vel[0] = -rho * s * th_dot;
+    ctl->ref.vel[1] = rho * c * th_dot;
+    ctl->ref.vel[2] = 0.0f;
+    ctl->ref.accel[0] = -rho * (s * th_ddot + c * th_dot * th_dot);
+    ctl->ref.accel[1] = rho * (c * th_ddot - s * th_dot * th_dot);
+    ctl->ref.accel[2] = 0.0f;
+}
+
+/* Phases 0 and 1: drive motors torque-free, one caster swivels, the other holds its rate at 0. */
+static void homing_swivel(const struct ctl *ctl, float tau[ACTUATOR_NPOWERED],
+                          float duty[ACTUATOR_NPOWERED])
+{
+    const struct actuator_params *act = &ctl->config->act;
+    const float *rate = ctl->est.joint_rate_rad_s;
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        float t = 0.0f;
+        if ((k & 1u) != 0u) {
+            const bool active = (k >> 1) == ctl->homing_phase;
+            const float target = active ? ctl->config->homing.steer_rate_rad_s : 0.0f;
+            t = fmath_clampf(ctl->config->homing.rate_gain_nm_s * (target - rate[k]),
+                             -act->steer_torque_max_nm, act->steer_torque_max_nm);
+        }
+        tau[k] = t;
+        duty[k] = fmath_clampf(actuator_duty(act, k, t, rate[k]), -act->duty_max, act->duty_max);
+    }
+}
+
 static void update_reference(struct ctl *ctl, float dt_s)
 {
     switch (ctl->mode) {
@@ -233,6 +331,14 @@ static void update_reference(struct ctl *ctl, float dt_s)
                 a[2] == 0.0f) {
                 set_hold(ctl, ctl->ref_pose);
             }
+        }
+        break;
+    case CTL_MODE_HOMING:
+        homing_advance(ctl, dt_s);
+        if (ctl->mode == CTL_MODE_HOMING && ctl->homing_phase == 2u) {
+            homing_reference(ctl);
+        } else if (ctl->mode != CTL_MODE_HOLD) {
+            hold_reference(ctl);
         }
         break;
     case CTL_MODE_HOLD:
@@ -359,10 +465,15 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
         status |= CTL_STATUS_ESTIMATE_BAD;
         ctl->mode = CTL_MODE_IDLE;
     }
+    if (ctl->homing_failed) {
+        status |= CTL_STATUS_HOMING_FAILED;
+    }
     if (ctl->mode == CTL_MODE_IDLE) {
         for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
             outputs->duty[k] = 0.0f;
         }
+    } else if (ctl->mode == CTL_MODE_HOMING && ctl->homing_phase < 2u) {
+        homing_swivel(ctl, tau, outputs->duty);
     } else {
         float rates[ROBOT_NCHAIN][3];
         kin_inverse(&cfg->model, &ctl->est.trig, ctl->est.nu, rates);

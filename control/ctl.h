@@ -32,6 +32,7 @@ enum ctl_mode {
     CTL_MODE_TRAJECTORY = 2, /**< follow a circle or ellipse from the pose at the start */
     CTL_MODE_VELOCITY = 3,   /**< follow a body-velocity setpoint (jerk limited) */
     CTL_MODE_STOPPING = 4,   /**< decelerate along the present motion, then hold */
+    CTL_MODE_HOMING = 5,     /**< find the absolute steering angles (docs/control.md) */
 };
 
 /** What a command asks for. */
@@ -42,6 +43,7 @@ enum ctl_command_kind {
     CTL_CMD_TRAJECTORY = 3,
     CTL_CMD_VELOCITY = 4,
     CTL_CMD_STOP = 5,
+    CTL_CMD_HOME = 6,
 };
 
 /** Result of the last command, in ctl_outputs.command_status. */
@@ -95,9 +97,10 @@ struct ctl_outputs {
     struct ctl_telemetry telemetry;
 };
 
-#define CTL_STATUS_HOMED        (1u << 0) /**< all three steering angles are absolute */
-#define CTL_STATUS_SATURATED    (1u << 1) /**< the command was scaled to a limit this step */
-#define CTL_STATUS_ESTIMATE_BAD (1u << 2) /**< the fit failed this step (non-finite input) */
+#define CTL_STATUS_HOMED         (1u << 0) /**< all three steering angles are absolute */
+#define CTL_STATUS_SATURATED     (1u << 1) /**< the command was scaled to a limit this step */
+#define CTL_STATUS_ESTIMATE_BAD  (1u << 2) /**< the fit failed this step (non-finite input) */
+#define CTL_STATUS_HOMING_FAILED (1u << 3) /**< the last homing timed out (latched until HOME) */
 
 /** Feedback gains: per axis x, y (world, m) and heading (rad). */
 struct ctl_gains {
@@ -115,6 +118,13 @@ struct ctl_config {
     struct ctl_gains gains;
     struct trajectory_limits velocity_limits;
     float stop_decel_1_s2; /**< path-time deceleration of a controlled stop */
+    struct {
+        float steer_rate_rad_s;  /**< swivel rate of casters 1 and 2 while homing */
+        float rate_gain_nm_s;    /**< steering rate servo, N m per rad/s */
+        float circle_radius_m;   /**< translation circle that swivels caster 3 */
+        float circle_rate_rad_s; /**< its angular rate */
+        float phase_timeout_s;   /**< a phase that takes longer fails the homing */
+    } homing;
 };
 
 /** Mutable state of the step. */
@@ -133,6 +143,10 @@ struct ctl {
     float ref_pose[3]; /**< HOLD / VELOCITY reference pose (heading unwrapped) */
     struct trajectory_point ref;
     bool stop_from_trajectory;
+    uint8_t homing_phase; /**< 0, 1: swivel caster 1, 2; 2: circle for caster 3 */
+    float homing_time_s;  /**< time in the present phase */
+    float homing_start[3];
+    bool homing_failed;
 };
 
 /**

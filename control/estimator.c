@@ -166,7 +166,14 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
                                          est->joint_rate_rad_s[ACTUATOR_STEER2],
                                          est->joint_rate_rad_s[ACTUATOR_STEER3]};
     struct kin_ls ls;
-    kin_ls_prepare(model, &est->trig, config->steer_weight, &ls);
+    /*
+     * While homing, a caster whose angle is not yet known would poison the
+     * fit: leave it out once the other two are known.
+     */
+    const unsigned n_homed = (unsigned)est->steer_homed[0] + (unsigned)est->steer_homed[1] +
+                             (unsigned)est->steer_homed[2];
+    kin_ls_prepare(model, &est->trig, config->steer_weight, n_homed == 2u ? est->steer_homed : NULL,
+                   &ls);
     est->valid = kin_ls_solve(&ls, theta_dot, phi_dot, est->nu, &est->residual_m_s);
 
     /*

@@ -138,7 +138,7 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
 }
 
 bool kin_ls_prepare(const struct robot_model *model, const struct kin_trig *trig,
-                    float steer_weight, struct kin_ls *ls)
+                    float steer_weight, const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls)
 {
     /*
      * Scaled measurement rows (m/s): r theta_dot = e . v_A and
@@ -158,6 +158,13 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_trig *trig
         steer[0] = steer_weight * s;
         steer[1] = steer_weight * c;
         steer[2] = steer_weight * (model->d_m - (s * ay - c * ax));
+        if (use_chain != NULL && !use_chain[i]) {
+            /* A chain left out (its steering angle unknown) contributes nothing. */
+            for (int a = 0; a < 3; a++) {
+                wheel[a] = 0.0f;
+                steer[a] = 0.0f;
+            }
+        }
     }
     for (int a = 0; a < 3; a++) {
         for (int b = a; b < 3; b++) {
@@ -219,6 +226,6 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
                     float *residual_m_s)
 {
     struct kin_ls ls;
-    kin_ls_prepare(model, trig, steer_weight, &ls);
+    kin_ls_prepare(model, trig, steer_weight, NULL, &ls);
     return kin_ls_solve(&ls, theta_dot_rad_s, phi_dot_rad_s, nu, residual_m_s);
 }

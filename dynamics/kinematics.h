@@ -116,10 +116,15 @@ struct kin_ls {
 /**
  * Build the fit of kin_forward_ls() for steering angles @p trig once, so that
  * the control step solves it for the rates and for the odometry increments
- * without building the normal matrix twice. @return ls->ok. Context: ISR-safe.
+ * without building the normal matrix twice.
+ * @param use_chain  NULL: all three chains; otherwise the chains to fit (a
+ *                   chain whose steering angle is not yet known is left out;
+ *                   two chains give four rows, enough for nu unless their
+ *                   wheels are parallel and their axes on one line)
+ * @return ls->ok. Context: ISR-safe.
  */
 bool kin_ls_prepare(const struct robot_model *model, const struct kin_trig *trig,
-                    float steer_weight, struct kin_ls *ls);
+                    float steer_weight, const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls);
 
 /**
  * Solve a prepared fit; arguments and result as kin_forward_ls().

@@ -311,6 +311,40 @@ static void unhomed_robot_refuses_to_move(void **state)
     assert_int_equal(out.status & CTL_STATUS_HOMED, 0);
 }
 
+static void homing_that_never_sees_an_index_times_out_with_motors_off(void **state)
+{
+    (void)state;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    struct ctl ctl;
+    make_ctl(&ctl, &cfg, &act, NULL);
+    struct ctl_outputs out;
+    struct ctl_command cmd = {0};
+    cmd.seq = 1;
+    cmd.kind = CTL_CMD_HOME;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_ACCEPTED);
+    assert_int_equal(out.mode, CTL_MODE_HOMING);
+    /* While homing, a trajectory is refused. */
+    cmd.seq = 2;
+    cmd.kind = CTL_CMD_TRAJECTORY;
+    cmd.semi_x_m = cmd.semi_y_m = 5.0f;
+    cmd.period_s = 60.0f;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_MODE);
+    /* The encoders never move (a jammed caster): the phase times out. */
+    const int steps = (int)(cfg.homing.phase_timeout_s / 1e-3f) + 10;
+    for (int k = 0; k < steps && out.mode == CTL_MODE_HOMING; k++) {
+        step_with(&ctl, &cmd, &out);
+    }
+    assert_int_equal(out.mode, CTL_MODE_IDLE);
+    assert_true((out.status & CTL_STATUS_HOMING_FAILED) != 0u);
+    for (int m = 0; m < 4; m++) {
+        assert_float_equal(out.duty[m], 0.0f, 0.0f);
+    }
+}
+
 static void saturated_command_keeps_its_direction(void **state)
 {
     (void)state;
@@ -367,6 +401,7 @@ int main(void)
         cmocka_unit_test(motor_model_inverts_the_dc_motor_equation),
         cmocka_unit_test(out_of_range_commands_are_rejected_and_change_nothing),
         cmocka_unit_test(unhomed_robot_refuses_to_move),
+        cmocka_unit_test(homing_that_never_sees_an_index_times_out_with_motors_off),
         cmocka_unit_test(saturated_command_keeps_its_direction),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,7 +1,8 @@
 /*
  * omnicaster sim --trajectory circle|ellipse [--duration S] [--rate HZ]
  *                [--model full|platform] [--params FILE] [--out FILE.csv]
- *                [--mass-scale F] [--period S] [--stop-at S]
+ *                [--mass-scale F] [--period S] [--stop-at S] [--home yes|no]
+ *                [--initial-phi D1,D2,D3]
  * The controller against the simulated robot from rest (steering homed).
  */
 #include <stdio.h>
@@ -48,6 +49,22 @@ int cmd_sim(int argc, char **argv)
                 cli_error("sim: --period takes 1 to 3600 s: '%.32s'", v);
                 return CLI_BAD_INPUT;
             }
+        } else if (strcmp(o, "--home") == 0) {
+            if (strcmp(v, "yes") != 0 && strcmp(v, "no") != 0) {
+                cli_error("sim: --home takes yes or no, not '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+            opt.home = strcmp(v, "yes") == 0;
+        } else if (strcmp(o, "--initial-phi") == 0) {
+            float deg[3];
+            if (!cli_parse_list(v, deg, 3)) {
+                cli_error("sim: --initial-phi takes three angles in degrees, D1,D2,D3: '%.64s'", v);
+                return CLI_BAD_INPUT;
+            }
+            for (int k = 0; k < 3; k++) {
+                opt.initial_phi_rad[k] = (double)deg[k] * 0.017453292519943295;
+            }
+            opt.have_initial_phi = true;
         } else if (strcmp(o, "--stop-at") == 0) {
             if (!cli_parse_number(v, &opt.stop_at_s) || opt.stop_at_s <= 0.0f ||
                 opt.stop_at_s > 3600.0f) {
@@ -75,11 +92,11 @@ int cmd_sim(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error(
-                "sim: unknown option '%.64s' (usage: omnicaster sim --trajectory "
-                "circle|ellipse [--duration S] [--rate HZ] [--model full|platform] "
-                "[--params FILE] [--out FILE.csv] [--mass-scale F] [--period S] [--stop-at S])",
-                o);
+            cli_error("sim: unknown option '%.64s' (usage: omnicaster sim --trajectory "
+                      "circle|ellipse [--duration S] [--rate HZ] [--model full|platform] "
+                      "[--params FILE] [--out FILE.csv] [--mass-scale F] [--period S] [--stop-at "
+                      "S] [--home yes|no])",
+                      o);
             return CLI_BAD_INPUT;
         }
     }
@@ -119,14 +136,17 @@ int cmd_sim(int argc, char **argv)
     }
     printf("sim: rate_hz=%g mass_scale=%g saturated_steps=%ld max_residual_m_s=%.3g "
            "max_heading_mrad=%.3f final_pos_mm=%.4f final_speed_m_s=%.2g "
-           "final_steer_rate_rad_s=%.2g final_mode=%d\n",
+           "final_steer_rate_rad_s=%.2g final_mode=%d homing_s=%.3f homing_phi_err_rad=%.2g\n",
            (double)opt.rate_hz, (double)mass_scale, res.saturated_steps, res.max_residual_m_s,
            res.max_heading_mrad, res.final_pos_mm, res.final_speed_m_s, res.final_steer_rate_rad_s,
-           res.final_mode);
+           res.final_mode, res.homing_s, res.homing_phi_err_rad);
     printf("result: trajectory=%s model=%s rms_pos_mm=%.4f max_pos_mm=%.4f "
            "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s\n",
            opt.trajectory == TRAJECTORY_CIRCLE ? "circle" : "ellipse",
            opt.controller_wheel_dynamics ? "full" : "platform", res.rms_pos_mm, res.max_pos_mm,
-           res.rms_heading_mrad, res.max_duty, res.steps, res.plant_failed ? "plant" : "none");
+           res.rms_heading_mrad, res.max_duty, res.steps,
+           res.plant_failed    ? "plant"
+           : res.homing_failed ? "homing"
+                               : "none");
     return CLI_OK;
 }

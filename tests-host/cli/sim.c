@@ -57,8 +57,21 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     oracle_bridge_plant(&options->plant, &plant_params);
     plant_params.substep_s = options->plant_substep_s;
 
-    /* At rest at the origin, casters trailing for motion along +y (SPEC section 7). */
-    const double q0[ORACLE_NQ] = {0, 0, 0, DEG90_RAD, DEG90_RAD, DEG90_RAD, 0, 0, 0};
+    /*
+     * At rest at the origin, casters trailing for motion along +y (SPEC
+     * section 7); with homing, the casters stand at angles the controller
+     * does not know.
+     */
+    double q0[ORACLE_NQ] = {0, 0, 0, DEG90_RAD, DEG90_RAD, DEG90_RAD, 0, 0, 0};
+    if (options->have_initial_phi) {
+        for (int i = 0; i < 3; i++) {
+            q0[3 + i] = options->initial_phi_rad[i];
+        }
+    } else if (options->home) {
+        q0[3] = 0.7;
+        q0[4] = 3.5;
+        q0[5] = 5.2;
+    }
     const uint16_t initial_counts[6] = {12345, 40000, 65000, 3, 30000, 50000};
     static struct plant plant;
     if (plant_init(&plant, &plant_params, q0, NULL, initial_counts) != 0) {
@@ -69,7 +82,7 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     struct ctl ctl;
     const float pose0[3] = {0.0f, 0.0f, 0.0f};
     const float phi0[3] = {(float)q0[3], (float)q0[4], (float)q0[5]};
-    ctl_init(&ctl, &config, sample.counts, pose0, phi0);
+    ctl_init(&ctl, &config, sample.counts, pose0, options->home ? NULL : phi0);
 
     struct ctl_inputs in;
     memset(&in, 0, sizeof(in));
@@ -84,6 +97,15 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     in.command.semi_x_m = path.semi_x_m;
     in.command.semi_y_m = path.semi_y_m;
     in.command.period_s = path.period_s;
+    const struct ctl_command trajectory_command = in.command;
+    if (options->home) {
+        in.command.kind = CTL_CMD_HOME;
+    }
+    /* Once homed, the controller's world frame is mapped onto the plant's. */
+    bool tracking = !options->home;
+    double align_est[3] = {0, 0, 0}, align_plant[3] = {0, 0, 0};
+    const long homing_steps_max = (long)(90.0 * (double)options->rate_hz);
+    long homing_steps = 0;
 
     const float dt = 1.0f / options->rate_hz;
     const double duration =
@@ -93,7 +115,7 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         csv_header(options->csv);
     }
     double sum_pos2 = 0.0, sum_head2 = 0.0;
-    for (long k = 0; k < steps; k++) {
+    for (long k = 0; k < steps + homing_steps; k++) {
         plant_sample(&plant, &sample);
         memcpy(in.counts, sample.counts, sizeof(in.counts));
         memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
@@ -110,15 +132,49 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         double x, y, beta;
         plant_pose(&plant, &x, &y, &beta);
         const struct ctl_telemetry *tm = &out.telemetry;
-        const double ex = x - (double)tm->pose_des[0];
-        const double ey = y - (double)tm->pose_des[1];
-        const double pos_mm = 1e3 * sqrt(ex * ex + ey * ey);
-        const double eh = remainder(beta - (double)tm->pose_des[2], 2.0 * M_PI);
-        sum_pos2 += pos_mm * pos_mm;
-        sum_head2 += 1e6 * eh * eh;
-        result->max_pos_mm = fmax(result->max_pos_mm, pos_mm);
-        result->final_pos_mm = pos_mm;
-        result->max_heading_mrad = fmax(result->max_heading_mrad, 1e3 * fabs(eh));
+        double pos_mm = 0.0; /* before homing ends: no reference to compare with */
+        if (!tracking) {
+            homing_steps++;
+            if (out.mode == CTL_MODE_HOLD) {
+                /* Homed: record the angles' errors and the frame, then start the lap. */
+                double q[ORACLE_NQ], nu[3];
+                plant_state(&plant, q, nu);
+                for (int i = 0; i < 3; i++) {
+                    result->homing_phi_err_rad =
+                        fmax(result->homing_phi_err_rad,
+                             fabs(remainder((double)tm->phi_rad[i] - q[3 + i], 2.0 * M_PI)));
+                }
+                result->homing_s = (double)homing_steps * (double)dt;
+                align_plant[0] = x;
+                align_plant[1] = y;
+                align_plant[2] = beta;
+                for (int a = 0; a < 3; a++) {
+                    align_est[a] = (double)tm->pose_est[a];
+                }
+                tracking = true;
+                in.command = trajectory_command;
+                in.command.seq = 2;
+            } else if (out.mode != CTL_MODE_HOMING || homing_steps >= homing_steps_max) {
+                result->homing_failed = true;
+                break;
+            }
+        } else {
+            /* The reference in the plant's frame. */
+            const double rot = align_plant[2] - align_est[2];
+            const double dx = (double)tm->pose_des[0] - align_est[0];
+            const double dy = (double)tm->pose_des[1] - align_est[1];
+            const double des_x = align_plant[0] + cos(rot) * dx - sin(rot) * dy;
+            const double des_y = align_plant[1] + sin(rot) * dx + cos(rot) * dy;
+            const double ex = x - des_x;
+            const double ey = y - des_y;
+            pos_mm = 1e3 * sqrt(ex * ex + ey * ey);
+            const double eh = remainder(beta - (double)tm->pose_des[2] - rot, 2.0 * M_PI);
+            sum_pos2 += pos_mm * pos_mm;
+            sum_head2 += 1e6 * eh * eh;
+            result->max_pos_mm = fmax(result->max_pos_mm, pos_mm);
+            result->final_pos_mm = pos_mm;
+            result->max_heading_mrad = fmax(result->max_heading_mrad, 1e3 * fabs(eh));
+        }
         result->max_residual_m_s = fmax(result->max_residual_m_s, (double)tm->residual_m_s);
         double duty6[6] = {0, 0, 0, 0, 0, 0};
         for (int m = 0; m < 4; m++) {
@@ -153,9 +209,10 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     plant_joints(&plant, angle, rate);
     result->final_speed_m_s = sqrt(nu[0] * nu[0] + nu[1] * nu[1]);
     result->final_steer_rate_rad_s = fmax(fabs(rate[1]), fmax(fabs(rate[3]), fabs(rate[5])));
-    if (result->steps > 0) {
-        result->rms_pos_mm = sqrt(sum_pos2 / (double)result->steps);
-        result->rms_heading_mrad = sqrt(sum_head2 / (double)result->steps);
+    const long tracked = result->steps - homing_steps;
+    if (tracked > 0) {
+        result->rms_pos_mm = sqrt(sum_pos2 / (double)tracked);
+        result->rms_heading_mrad = sqrt(sum_head2 / (double)tracked);
     }
     return 0;
 }

@@ -16,6 +16,9 @@ struct sim_options {
     enum trajectory_kind trajectory;
     float duration_s;               /**< <= 0: the trajectory's period plus 1 s of hold */
     float period_s;                 /**< <= 0: the paper's period (60 s circle, 30 s ellipse) */
+    bool home;                      /**< start unhomed and home first */
+    bool have_initial_phi;          /**< false: (90, 90, 90) deg, or (40, 200, 298) deg with home */
+    double initial_phi_rad[3];      /**< the plant's steering angles at the start */
     float stop_at_s;                /**< > 0: send the stop command at this time */
     float rate_hz;                  /**< control rate, 100..20000 */
     bool controller_wheel_dynamics; /**< false: the controller uses the platform-only model */
@@ -32,7 +35,10 @@ struct sim_result {
     double final_pos_mm;           /**< position error at the last step */
     double final_speed_m_s;        /**< true platform speed at the last step */
     double final_steer_rate_rad_s; /**< largest true steering rate at the last step */
-    int final_mode;                /**< enum ctl_mode at the last step */
+    int final_mode;
+    double homing_s;           /**< time the homing took */
+    double homing_phi_err_rad; /**< largest steering-angle error right after homing */
+    bool homing_failed;        /**< enum ctl_mode at the last step */
     double max_residual_m_s;
     long steps;
     long saturated_steps;

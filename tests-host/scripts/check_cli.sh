@@ -118,6 +118,8 @@ expect_bad "sim bad trajectory" "--trajectory takes circle or ellipse" -- sim --
 expect_bad "sim bad rate" "--rate takes 100 to 20000 Hz" -- sim --trajectory circle --rate 5
 expect_bad "sim bad duration" "--duration takes" -- sim --trajectory circle --duration -1
 expect_bad "sim bad params" "$tmp/bad.params:2" -- sim --trajectory circle --params "$tmp/bad.params"
+expect_bad "sim bad home" "--home takes yes or no" -- sim --trajectory circle --home maybe
+expect_bad "sim bad initial phi" "--initial-phi takes three angles" -- sim --trajectory circle --initial-phi 1,2
 expect_bad "sim unwritable out" "cannot write" -- sim --trajectory circle --duration 0.01 --out /nonexistent/x.csv
 
 # A short closed loop through the command line: the result line and the CSV.

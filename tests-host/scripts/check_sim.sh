@@ -21,7 +21,8 @@ field() {
 }
 
 # check NAME EXPR: awk expression over rms, max, head, duty, sat, final,
-# speed, steer (final true speed and steering rate) and mode (final mode)
+# speed, steer (final true speed and steering rate), mode (final mode),
+# homing (seconds it took) and phi_err (steering error right after it)
 check() {
     name=$1
     expr=$2
@@ -31,6 +32,7 @@ check() {
         -v sat="$(field "$name" saturated_steps)" -v final="$(field "$name" final_pos_mm)" \
         -v fault="$(field "$name" fault)" -v speed="$(field "$name" final_speed_m_s)" \
         -v steer="$(field "$name" final_steer_rate_rad_s)" -v mode="$(field "$name" final_mode)" \
+        -v homing="$(field "$name" homing_s)" -v phi_err="$(field "$name" homing_phi_err_rad)" \
         "BEGIN { print (fault == \"none\" && ($expr)) ? \"ok\" : \"no\" }")
     if [ "$ok" = ok ]; then
         echo "ok    $name: $line"
@@ -87,8 +89,26 @@ wait
 check stop "max <= 3 && final <= 0.1 && speed <= 1e-4 && steer <= 1e-3 && mode == 1"
 check realistic "rms <= 1 && max <= 3 && head <= 2"
 
+# Homing from steering angles the controller does not know: every caster
+# crosses its index, each angle is then right to one count (3.1e-5 rad), and
+# a short stretch of the path follows. The path starts with the casters where
+# homing left them, not trailing, so the first metre carries the transient of
+# their swivel (up to 6.7 mm measured from (0, 0, 0) deg).
+run home_a --trajectory circle --home yes --initial-phi 0,0,0 --duration 10
+run home_b --trajectory circle --home yes --initial-phi 40,200,298 --duration 10
+wait
+run home_c --trajectory ellipse --home yes --initial-phi 120,240,0 --duration 10
+run home_d --trajectory ellipse --home yes --initial-phi 45,135,225 --duration 10
+wait
+# From here caster 3 is still unknown after casters 1 and 2: the translation circle homes it.
+run home_e --trajectory circle --home yes --initial-phi 270,90,180 --duration 10
+wait
+for h in home_a home_b home_c home_d home_e; do
+    check "$h" "homing <= 30 && phi_err <= 3.1e-5 && max <= 10"
+done
+
 if [ "$fails" -ne 0 ]; then
     echo "check_sim: $fails failed"
     exit 1
 fi
-echo "sim: 15 closed-loop checks passed"
+echo "sim: 20 closed-loop checks passed"
