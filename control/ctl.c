@@ -355,7 +355,8 @@ static void update_reference(struct ctl *ctl, float dt_s)
  * The law: commanded body acceleration from world-frame errors, then
  * T = I_uu nu_dot_cmd + h.
  */
-static void control_law(const struct ctl *ctl, const float rates[ROBOT_NCHAIN][3], float t[3])
+static void control_law(const struct ctl *ctl, const struct kin_jacobians *jac,
+                        const float rates[ROBOT_NCHAIN][3], float t[3])
 {
     const struct ctl_gains *g = &ctl->config->gains;
     const float *pose = ctl->est.pose;
@@ -386,7 +387,7 @@ static void control_law(const struct ctl *ctl, const float rates[ROBOT_NCHAIN][3
     const float nu_dot[3] = {c * ax_w + s * ay_w + nu[2] * nu[1],
                              -s * ax_w + c * ay_w - nu[2] * nu[0], alpha};
     struct dyn_terms terms;
-    dyn_evaluate(&ctl->config->model, &ctl->est.trig, nu, rates, &terms);
+    dyn_evaluate(&ctl->config->model, jac, nu, rates, &terms);
     dyn_force(&terms, nu_dot, t);
 }
 
@@ -395,16 +396,15 @@ static void control_law(const struct ctl *ctl, const float rates[ROBOT_NCHAIN][3
  * distribution, own friction added, motor model, then one scale factor that
  * keeps every motor within its torque and duty limits.
  */
-static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_NPOWERED],
-                   float duty[ACTUATOR_NPOWERED])
+static float drive(const struct ctl *ctl, const struct kin_jacobians *jac, const float t[3],
+                   float tau[ACTUATOR_NPOWERED], float duty[ACTUATOR_NPOWERED])
 {
     const struct ctl_config *cfg = ctl->config;
     const struct actuator_params *act = &cfg->act;
     const float *rate = ctl->est.joint_rate_rad_s;
 
     /* Wheel 3's gear friction acts on the platform through chain 3's rows. */
-    float g3[3][3];
-    kin_inverse_jacobian(&cfg->model, &ctl->est.trig, 2, g3);
+    const float(*g3)[3] = jac->g_inv[2];
     const float f_theta3 = actuator_friction_nm(act, ACTUATOR_DRIVE3, rate[ACTUATOR_DRIVE3]);
     const float f_phi3 = actuator_friction_nm(act, ACTUATOR_STEER3, rate[ACTUATOR_STEER3]);
     float t_motors[3];
@@ -413,7 +413,7 @@ static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_N
     }
     struct distribution_map map;
     float tau_dist[DISTRIBUTION_NMOTOR] = {0.0f, 0.0f, 0.0f, 0.0f};
-    if (distribution_build(&cfg->model, &ctl->est.trig, &map)) {
+    if (distribution_build(jac, &map)) {
         distribution_apply(&map, t_motors, 0.0f, tau_dist);
     }
 
@@ -477,8 +477,11 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     } else {
         float rates[ROBOT_NCHAIN][3];
         kin_inverse(&cfg->model, &ctl->est.trig, ctl->est.nu, rates);
-        control_law(ctl, rates, t);
-        scale = drive(ctl, t, tau, outputs->duty);
+        /* Each chain's inverse Jacobian, once for the law and the drive. */
+        struct kin_jacobians jac;
+        kin_jacobians_build(&cfg->model, &ctl->est.trig, &jac);
+        control_law(ctl, &jac, rates, t);
+        scale = drive(ctl, &jac, t, tau, outputs->duty);
         if (scale < 1.0f) {
             status |= CTL_STATUS_SATURATED;
         }

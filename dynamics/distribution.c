@@ -10,12 +10,10 @@ static float det3(const float r0[3], const float r1[3], const float r2[3])
            r0[2] * (r1[0] * r2[1] - r1[1] * r2[0]);
 }
 
-bool distribution_build(const struct robot_model *model, const struct kin_trig *trig,
-                        struct distribution_map *map)
+bool distribution_build(const struct kin_jacobians *jac, struct distribution_map *map)
 {
     for (unsigned chain = 0; chain < 2; chain++) {
-        float g_inv[3][3];
-        kin_inverse_jacobian(model, trig, chain, g_inv);
+        const float(*g_inv)[3] = jac->g_inv[chain];
         for (int col = 0; col < 3; col++) {
             map->g_a[2 * chain][col] = g_inv[KIN_THETA][col];
             map->g_a[2 * chain + 1][col] = g_inv[KIN_PHI][col];

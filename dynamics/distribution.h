@@ -38,12 +38,11 @@ struct distribution_map {
 };
 
 /**
- * Build the map at steering angles @p trig.
+ * Build the map from the chains' inverse Jacobians @p jac (kin_jacobians_build()).
  * @return false for non-finite input (the map is then unusable).
  * Context: ISR-safe.
  */
-bool distribution_build(const struct robot_model *model, const struct kin_trig *trig,
-                        struct distribution_map *map);
+bool distribution_build(const struct kin_jacobians *jac, struct distribution_map *map);
 
 /**
  * tau = G_a (G_a^T G_a)^-1 t + null_coeff_nm * n.

@@ -13,8 +13,8 @@ static void add_outer(float i_uu[3][3], float k, const float row[3])
     }
 }
 
-void dyn_evaluate(const struct robot_model *model, const struct kin_trig *trig, const float nu[3],
-                  const float rates[ROBOT_NCHAIN][3], struct dyn_terms *terms)
+void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *jac,
+                  const float nu[3], const float rates[ROBOT_NCHAIN][3], struct dyn_terms *terms)
 {
     const float m_p = model->m_platform_kg;
     float(*i_uu)[3] = terms->i_uu;
@@ -33,8 +33,7 @@ void dyn_evaluate(const struct robot_model *model, const struct kin_trig *trig, 
 
     if (model->wheel_dynamics) {
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-            float g_inv[3][3];
-            kin_inverse_jacobian(model, trig, i, g_inv);
+            const float(*g_inv)[3] = jac->g_inv[i];
             add_outer(i_uu, model->i_eta_kgm2, g_inv[KIN_ETA]);
             add_outer(i_uu, model->i_theta_kgm2, g_inv[KIN_THETA]);
             add_outer(i_uu, model->i_phi_kgm2, g_inv[KIN_PHI]);

@@ -21,13 +21,14 @@ struct dyn_terms {
 };
 
 /**
- * I_uu and h at steering angles @p trig and body velocity @p nu.
+ * I_uu and h at the configuration of @p jac and body velocity @p nu.
+ * @param jac    the chains' inverse Jacobians (kin_jacobians_build())
  * @param rates  the joint rates kin_inverse() gives for @p nu (shared with
  *               the caller so that the inverse kinematics runs once a step)
  * Context: ISR-safe.
  */
-void dyn_evaluate(const struct robot_model *model, const struct kin_trig *trig, const float nu[3],
-                  const float rates[ROBOT_NCHAIN][3], struct dyn_terms *terms);
+void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *jac,
+                  const float nu[3], const float rates[ROBOT_NCHAIN][3], struct dyn_terms *terms);
 
 /** T = I_uu nu_dot + h. Context: ISR-safe. */
 void dyn_force(const struct dyn_terms *terms, const float nu_dot[3], float t[3]);

@@ -103,6 +103,14 @@ void kin_inverse_jacobian_dphi(const struct robot_model *model, const struct kin
     }
 }
 
+void kin_jacobians_build(const struct robot_model *model, const struct kin_trig *trig,
+                         struct kin_jacobians *jac)
+{
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        kin_inverse_jacobian(model, trig, i, jac->g_inv[i]);
+    }
+}
+
 void kin_inverse(const struct robot_model *model, const struct kin_trig *trig, const float nu[3],
                  float rates[ROBOT_NCHAIN][3])
 {

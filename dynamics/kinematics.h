@@ -59,6 +59,15 @@ void kin_inverse_jacobian(const struct robot_model *model, const struct kin_trig
 void kin_inverse_jacobian_dphi(const struct robot_model *model, const struct kin_trig *trig,
                                unsigned chain, float dg_inv[3][3]);
 
+/** The three chains' inverse Jacobians at one configuration, built once a step. */
+struct kin_jacobians {
+    float g_inv[ROBOT_NCHAIN][3][3];
+};
+
+/** kin_inverse_jacobian() of every chain into @p jac. Context: ISR-safe. */
+void kin_jacobians_build(const struct robot_model *model, const struct kin_trig *trig,
+                         struct kin_jacobians *jac);
+
 /**
  * Inverse kinematics of all nine joint rates.
  * @param nu      body velocity (m/s, m/s, rad/s)

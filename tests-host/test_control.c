@@ -378,7 +378,9 @@ static void saturated_command_keeps_its_direction(void **state)
     /* The scaled torques produce the demanded force times the scale: direction kept. */
     const float scale = out.telemetry.limit_scale;
     struct distribution_map map;
-    assert_true(distribution_build(&cfg.model, &ctl.est.trig, &map));
+    struct kin_jacobians jac;
+    kin_jacobians_build(&cfg.model, &ctl.est.trig, &jac);
+    assert_true(distribution_build(&jac, &map));
     for (int a = 0; a < 3; a++) {
         double back = 0.0;
         for (int m = 0; m < 4; m++) {

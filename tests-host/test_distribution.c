@@ -34,8 +34,10 @@ static void torques_reproduce_the_operational_force(void **state)
         const float k_null = (float)rng_uniform(&rng, -0.5, 0.5);
         struct kin_trig trig;
         kin_trig_from_phi(&trig, phi);
+        struct kin_jacobians jac;
+        kin_jacobians_build(&model, &trig, &jac);
         struct distribution_map map;
-        assert_true(distribution_build(&model, &trig, &map));
+        assert_true(distribution_build(&jac, &map));
         float tau[DISTRIBUTION_NMOTOR], tau_null[DISTRIBUTION_NMOTOR];
         distribution_apply(&map, t, 0.0f, tau);
         distribution_apply(&map, t, k_null, tau_null);
@@ -68,8 +70,10 @@ static void null_direction_is_unit_and_changes_no_force(void **state)
         testutil_random_state(&rng, phi, nu, nu_dot);
         struct kin_trig trig;
         kin_trig_from_phi(&trig, phi);
+        struct kin_jacobians jac;
+        kin_jacobians_build(&model, &trig, &jac);
         struct distribution_map map;
-        assert_true(distribution_build(&model, &trig, &map));
+        assert_true(distribution_build(&jac, &map));
         double norm = 0.0;
         for (int m = 0; m < DISTRIBUTION_NMOTOR; m++) {
             norm += (double)map.null_dir[m] * (double)map.null_dir[m];
@@ -123,8 +127,10 @@ static void four_motor_map_is_never_singular_on_the_steering_torus(void **state)
                                       (float)(k * GRID_STEP_RAD)};
                 struct kin_trig trig;
                 kin_trig_from_phi(&trig, phi);
+                struct kin_jacobians jac;
+                kin_jacobians_build(&model, &trig, &jac);
                 struct distribution_map map;
-                assert_true(distribution_build(&model, &trig, &map));
+                assert_true(distribution_build(&jac, &map));
                 const double s = sigma_min((const float(*)[3])map.g_a, DISTRIBUTION_NMOTOR);
                 if (s < lowest) {
                     lowest = s;
@@ -223,8 +229,10 @@ static void build_rejects_non_finite_angles(void **state)
     const float phi[3] = {0.0f, NAN, 0.0f};
     struct kin_trig trig;
     kin_trig_from_phi(&trig, phi);
+    struct kin_jacobians jac;
+    kin_jacobians_build(&model, &trig, &jac);
     struct distribution_map map;
-    assert_false(distribution_build(&model, &trig, &map));
+    assert_false(distribution_build(&jac, &map));
 }
 
 int main(void)

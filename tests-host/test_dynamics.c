@@ -41,8 +41,10 @@ static void closed_form(const struct robot_model *model, const float phi[3], con
     struct kin_trig trig;
     float rates[ROBOT_NCHAIN][3];
     kin_trig_from_phi(&trig, phi);
+    struct kin_jacobians jac;
+    kin_jacobians_build(model, &trig, &jac);
     kin_inverse(model, &trig, nu, rates);
-    dyn_evaluate(model, &trig, nu, rates, terms);
+    dyn_evaluate(model, &jac, nu, rates, terms);
     dyn_force(terms, nu_dot, t);
 }
 

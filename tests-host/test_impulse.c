@@ -24,8 +24,10 @@ static void inertia_at(const struct robot_model *model, const float phi[3], floa
     float rates[ROBOT_NCHAIN][3];
     struct dyn_terms terms;
     kin_trig_from_phi(&trig, phi);
+    struct kin_jacobians jac;
+    kin_jacobians_build(model, &trig, &jac);
     kin_inverse(model, &trig, zero, rates);
-    dyn_evaluate(model, &trig, zero, rates, &terms);
+    dyn_evaluate(model, &jac, zero, rates, &terms);
     for (int a = 0; a < 3; a++) {
         for (int b = 0; b < 3; b++) {
             i_uu[a][b] = terms.i_uu[a][b];

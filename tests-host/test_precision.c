@@ -205,9 +205,11 @@ static void measure_one_state(const struct robot_model *model, const struct orac
     }
 
     /* Dynamics. */
+    struct kin_jacobians jac;
+    kin_jacobians_build(model, &trig, &jac);
     struct dyn_terms terms;
     float t[3];
-    dyn_evaluate(model, &trig, nu, rates, &terms);
+    dyn_evaluate(model, &jac, nu, rates, &terms);
     dyn_force(&terms, nu_dot, t);
     double i_uu[3][3], h[3], t_o[3];
     assert_int_equal(oracle_operational(robot, q, nud, nudd, i_uu, h, t_o), 0);
@@ -221,7 +223,7 @@ static void measure_one_state(const struct robot_model *model, const struct orac
 
     /* Distribution: minimum-norm torques for the oracle's T, from S's rows in double. */
     struct distribution_map map;
-    assert_true(distribution_build(model, &trig, &map));
+    assert_true(distribution_build(&jac, &map));
     const float tf[3] = {(float)t_o[0], (float)t_o[1], (float)t_o[2]};
     float tau[DISTRIBUTION_NMOTOR];
     distribution_apply(&map, tf, 0.0f, tau);

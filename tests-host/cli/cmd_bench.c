@@ -38,10 +38,12 @@ static float closed_form_once(const struct robot_model *model, const struct benc
     struct distribution_map map;
     float tau[DISTRIBUTION_NMOTOR];
     kin_trig_from_phi(&trig, s->phi);
+    struct kin_jacobians jac;
+    kin_jacobians_build(model, &trig, &jac);
     kin_inverse(model, &trig, s->nu, rates);
-    dyn_evaluate(model, &trig, s->nu, rates, &terms);
+    dyn_evaluate(model, &jac, s->nu, rates, &terms);
     dyn_force(&terms, s->nu_dot, t);
-    if (!distribution_build(model, &trig, &map)) {
+    if (!distribution_build(&jac, &map)) {
         return 0.0f;
     }
     distribution_apply(&map, t, 0.0f, tau);

@@ -59,10 +59,12 @@ static void evaluate_row(const struct robot_model *model, const float in[NIN])
     const float *nu_dot = &in[6];
 
     kin_trig_from_phi(&trig, in);
+    struct kin_jacobians jac;
+    kin_jacobians_build(model, &trig, &jac);
     kin_inverse(model, &trig, nu, rates);
-    dyn_evaluate(model, &trig, nu, rates, &terms);
+    dyn_evaluate(model, &jac, nu, rates, &terms);
     dyn_force(&terms, nu_dot, t);
-    if (distribution_build(model, &trig, &map)) {
+    if (distribution_build(&jac, &map)) {
         distribution_apply(&map, t, 0.0f, tau);
     }
     for (int a = 0; a < 3; a++) {

@@ -75,11 +75,13 @@ int cmd_impulse(int argc, char **argv)
     }
     struct kin_trig trig;
     kin_trig_from_phi(&trig, phi_rad);
+    struct kin_jacobians jac;
+    kin_jacobians_build(&model, &trig, &jac);
     const float zero[3] = {0.0f, 0.0f, 0.0f};
     float rates[ROBOT_NCHAIN][3];
     kin_inverse(&model, &trig, zero, rates);
     struct dyn_terms terms;
-    dyn_evaluate(&model, &trig, zero, rates, &terms);
+    dyn_evaluate(&model, &jac, zero, rates, &terms);
 
     puts("angle_deg,impulse");
     for (int deg = 0; deg < 360; deg++) {
