@@ -48,6 +48,7 @@ static void set_hold(struct ctl *ctl, const float pose[3])
     ctl->mode = CTL_MODE_HOLD;
     for (int a = 0; a < 3; a++) {
         ctl->ref_pose[a] = pose[a];
+        ctl->ref_pose_carry[a] = 0.0f;
         ctl->velocity.vel[a] = 0.0f;
         ctl->velocity.accel[a] = 0.0f;
     }
@@ -63,12 +64,13 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
     ctl->mode = CTL_MODE_IDLE;
     ctl->last_seq = 0;
     ctl->command_status = CTL_COMMAND_ACCEPTED;
-    ctl->t_s = 0.0f;
     ctl->path_time_s = 0.0f;
+    ctl->path_time_carry = 0.0f;
     ctl->path_rate = 0.0f;
     ctl->stop_from_trajectory = false;
     ctl->homing_phase = 0;
     ctl->homing_time_s = 0.0f;
+    ctl->homing_time_carry = 0.0f;
     ctl->homing_failed = false;
     for (int a = 0; a < 3; a++) {
         ctl->homing_start[a] = pose[a];
@@ -124,6 +126,7 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
             ctl->path.start[a] = ctl->est.pose[a];
         }
         ctl->path_time_s = 0.0f;
+        ctl->path_time_carry = 0.0f;
         ctl->path_rate = 1.0f;
         ctl->mode = CTL_MODE_TRAJECTORY;
         return CTL_COMMAND_ACCEPTED;
@@ -152,6 +155,7 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         ctl->mode = CTL_MODE_HOMING;
         ctl->homing_phase = 0;
         ctl->homing_time_s = 0.0f;
+        ctl->homing_time_carry = 0.0f;
         ctl->homing_failed = false;
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_STOP:
@@ -184,9 +188,9 @@ static void velocity_reference(struct ctl *ctl, float dt_s)
     const float *a = ctl->velocity.accel;
     float s, c;
     fmath_sincosf(ctl->ref_pose[2] + 0.5f * dt_s * v[2], &s, &c);
-    ctl->ref_pose[0] += dt_s * (c * v[0] - s * v[1]);
-    ctl->ref_pose[1] += dt_s * (s * v[0] + c * v[1]);
-    ctl->ref_pose[2] += dt_s * v[2];
+    fmath_accumulate(&ctl->ref_pose[0], &ctl->ref_pose_carry[0], dt_s * (c * v[0] - s * v[1]));
+    fmath_accumulate(&ctl->ref_pose[1], &ctl->ref_pose_carry[1], dt_s * (s * v[0] + c * v[1]));
+    fmath_accumulate(&ctl->ref_pose[2], &ctl->ref_pose_carry[2], dt_s * v[2]);
     fmath_sincosf(ctl->ref_pose[2], &s, &c);
     /* World acceleration of a body-frame velocity: R (a + w x v). */
     const float ax = a[0] - v[2] * v[1];
@@ -205,7 +209,12 @@ static void velocity_reference(struct ctl *ctl, float dt_s)
 /* Reference of a path at path time tau advancing at rate kappa (d kappa/dt = kappa_dot). */
 static void path_reference(struct ctl *ctl, float kappa_dot, float dt_s)
 {
-    ctl->path_time_s += ctl->path_rate * dt_s;
+    /*
+     * Compensated: a float time near 60 s rounds each 0.1 ms step by up to
+     * 2 %, which would run the reference at a speed its own velocity does
+     * not match (1 mm of tracking error at 10 kHz before this).
+     */
+    fmath_accumulate(&ctl->path_time_s, &ctl->path_time_carry, ctl->path_rate * dt_s);
     struct trajectory_point p;
     trajectory_eval(&ctl->path, ctl->path_time_s, &p);
     const float k = ctl->path_rate;
@@ -235,10 +244,11 @@ static void hold_reference(struct ctl *ctl)
  */
 static void homing_advance(struct ctl *ctl, float dt_s)
 {
-    ctl->homing_time_s += dt_s;
+    fmath_accumulate(&ctl->homing_time_s, &ctl->homing_time_carry, dt_s);
     while (ctl->homing_phase < 3u && ctl->est.steer_homed[ctl->homing_phase]) {
         ctl->homing_phase++;
         ctl->homing_time_s = 0.0f;
+        ctl->homing_time_carry = 0.0f;
         for (int a = 0; a < 3; a++) {
             ctl->homing_start[a] = ctl->est.pose[a];
         }
@@ -447,7 +457,6 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
               struct ctl_outputs *outputs)
 {
     const struct ctl_config *cfg = ctl->config;
-    ctl->t_s += dt_s;
     estimator_update(&ctl->est, &cfg->est, &cfg->model, inputs->counts, inputs->index_flags,
                      inputs->index_counts, dt_s);
     if (inputs->command.seq != ctl->last_seq) {

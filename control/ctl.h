@@ -134,17 +134,19 @@ struct ctl {
     enum ctl_mode mode;
     uint32_t last_seq;
     uint8_t command_status;
-    float t_s;
     struct trajectory_path path;
     float path_time_s;
-    float path_rate; /**< kappa: path seconds per second (1 while running) */
+    float path_time_carry; /**< Kahan compensation of path_time_s (fmath_accumulate) */
+    float path_rate;       /**< kappa: path seconds per second (1 while running) */
     struct trajectory_velocity velocity;
     float velocity_target[3];
     float ref_pose[3]; /**< HOLD / VELOCITY reference pose (heading unwrapped) */
+    float ref_pose_carry[3];
     struct trajectory_point ref;
     bool stop_from_trajectory;
     uint8_t homing_phase; /**< 0, 1: swivel caster 1, 2; 2: circle for caster 3 */
     float homing_time_s;  /**< time in the present phase */
+    float homing_time_carry;
     float homing_start[3];
     bool homing_failed;
 };

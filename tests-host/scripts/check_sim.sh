@@ -67,7 +67,7 @@ for rate in 500 2000; do run "rate_$rate" --trajectory circle --rate "$rate"; do
 wait
 for rate in 5000 10000; do run "rate_$rate" --trajectory circle --rate "$rate"; done
 wait
-for rate in 500 2000 5000 10000; do check "rate_$rate" "rms <= 2 && max <= 4 && head <= 2"; done
+for rate in 500 2000 5000 10000; do check "rate_$rate" "rms <= 1 && max <= 3 && head <= 2"; done
 
 run mass_0.8 --trajectory ellipse --mass-scale 0.8
 run mass_1.2 --trajectory ellipse --mass-scale 1.2
