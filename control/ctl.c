@@ -71,7 +71,7 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
     ctl->homing_phase = 0;
     ctl->homing_time_s = 0.0f;
     ctl->homing_time_carry = 0.0f;
-    ctl->homing_failed = false;
+    ctl->faults = 0u;
     for (int a = 0; a < 3; a++) {
         ctl->homing_start[a] = pose[a];
         ctl->velocity_target[a] = 0.0f;
@@ -156,7 +156,7 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         ctl->homing_phase = 0;
         ctl->homing_time_s = 0.0f;
         ctl->homing_time_carry = 0.0f;
-        ctl->homing_failed = false;
+        ctl->faults = 0u;
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_STOP:
         if (ctl->mode == CTL_MODE_HOMING) {
@@ -258,7 +258,7 @@ static void homing_advance(struct ctl *ctl, float dt_s)
         return;
     }
     if (ctl->homing_time_s > ctl->config->homing.phase_timeout_s) {
-        ctl->homing_failed = true;
+        ctl->faults |= CTL_FAULT_HOMING_TIMEOUT;
         ctl->mode = CTL_MODE_IDLE;
     }
 }
@@ -471,11 +471,8 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     float tau[ACTUATOR_NPOWERED] = {0.0f, 0.0f, 0.0f, 0.0f};
     float scale = 1.0f;
     if (!ctl->est.valid) {
-        status |= CTL_STATUS_ESTIMATE_BAD;
+        ctl->faults |= CTL_FAULT_ESTIMATE;
         ctl->mode = CTL_MODE_IDLE;
-    }
-    if (ctl->homing_failed) {
-        status |= CTL_STATUS_HOMING_FAILED;
     }
     if (ctl->mode == CTL_MODE_IDLE) {
         for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
@@ -498,6 +495,7 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     outputs->mode = (uint8_t)ctl->mode;
     outputs->command_status = ctl->command_status;
     outputs->status = status;
+    outputs->faults = ctl->faults;
     for (int a = 0; a < 3; a++) {
         tm->pose_est[a] = ctl->est.pose[a];
         tm->pose_des[a] = ctl->ref.pose[a];

@@ -93,14 +93,20 @@ struct ctl_outputs {
     float duty[ACTUATOR_NPOWERED]; /**< signed duty, |duty| <= duty_max; sign = direction */
     uint8_t mode;                  /**< enum ctl_mode */
     uint8_t command_status;        /**< enum ctl_command_status of the last command */
-    uint32_t status;               /**< CTL_STATUS_* bits */
+    uint32_t status;               /**< CTL_STATUS_* bits: this step's condition */
+    uint32_t faults;               /**< CTL_FAULT_* bits: what stopped the motors, latched */
     struct ctl_telemetry telemetry;
 };
 
-#define CTL_STATUS_HOMED         (1u << 0) /**< all three steering angles are absolute */
-#define CTL_STATUS_SATURATED     (1u << 1) /**< the command was scaled to a limit this step */
-#define CTL_STATUS_ESTIMATE_BAD  (1u << 2) /**< the fit failed this step (non-finite input) */
-#define CTL_STATUS_HOMING_FAILED (1u << 3) /**< the last homing timed out (latched until HOME) */
+#define CTL_STATUS_HOMED     (1u << 0) /**< all three steering angles are absolute */
+#define CTL_STATUS_SATURATED (1u << 1) /**< the command was scaled to a limit this step */
+
+/*
+ * Faults: each switched the motors off (IDLE) and stays set until the next
+ * HOME command (issue 6 adds the rest and the clear command).
+ */
+#define CTL_FAULT_ESTIMATE       (1u << 0) /**< the fit failed (non-finite input) */
+#define CTL_FAULT_HOMING_TIMEOUT (1u << 1) /**< a homing phase took over its timeout */
 
 /** Feedback gains: per axis x, y (world, m) and heading (rad). */
 struct ctl_gains {
@@ -148,7 +154,7 @@ struct ctl {
     float homing_time_s;  /**< time in the present phase */
     float homing_time_carry;
     float homing_start[3];
-    bool homing_failed;
+    uint32_t faults; /**< CTL_FAULT_* latched */
 };
 
 /**

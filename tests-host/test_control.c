@@ -339,7 +339,7 @@ static void homing_that_never_sees_an_index_times_out_with_motors_off(void **sta
         step_with(&ctl, &cmd, &out);
     }
     assert_int_equal(out.mode, CTL_MODE_IDLE);
-    assert_true((out.status & CTL_STATUS_HOMING_FAILED) != 0u);
+    assert_true((out.faults & CTL_FAULT_HOMING_TIMEOUT) != 0u);
     for (int m = 0; m < 4; m++) {
         assert_float_equal(out.duty[m], 0.0f, 0.0f);
     }

@@ -2,7 +2,7 @@
  * omnicaster sim --trajectory circle|ellipse [--duration S] [--rate HZ]
  *                [--model full|platform] [--params FILE] [--out FILE.csv]
  *                [--mass-scale F] [--period S] [--stop-at S] [--home yes|no]
- *                [--initial-phi D1,D2,D3]
+ *                [--initial-phi D1,D2,D3] [--velocity VX,VY,W]
  * The controller against the simulated robot from rest (steering homed).
  */
 #include <stdio.h>
@@ -55,6 +55,13 @@ int cmd_sim(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
             opt.home = strcmp(v, "yes") == 0;
+        } else if (strcmp(o, "--velocity") == 0) {
+            if (!cli_parse_list(v, opt.velocity, 3)) {
+                cli_error("sim: --velocity takes VX,VY,W (m/s, m/s, rad/s): '%.64s'", v);
+                return CLI_BAD_INPUT;
+            }
+            opt.velocity_mode = true;
+            have_trajectory = true;
         } else if (strcmp(o, "--initial-phi") == 0) {
             float deg[3];
             if (!cli_parse_list(v, deg, 3)) {
@@ -101,7 +108,7 @@ int cmd_sim(int argc, char **argv)
         }
     }
     if (!have_trajectory) {
-        cli_error("sim: --trajectory circle|ellipse is required");
+        cli_error("sim: --trajectory circle|ellipse or --velocity VX,VY,W is required");
         return CLI_BAD_INPUT;
     }
     if (params_path != NULL) {
@@ -136,13 +143,17 @@ int cmd_sim(int argc, char **argv)
     }
     printf("sim: rate_hz=%g mass_scale=%g saturated_steps=%ld max_residual_m_s=%.3g "
            "max_heading_mrad=%.3f final_pos_mm=%.4f final_speed_m_s=%.2g "
-           "final_steer_rate_rad_s=%.2g final_mode=%d homing_s=%.3f homing_phi_err_rad=%.2g\n",
+           "final_steer_rate_rad_s=%.2g final_mode=%d homing_s=%.3f homing_phi_err_rad=%.2g "
+           "final_vx=%.5f final_vy=%.5f final_w=%.5f\n",
            (double)opt.rate_hz, (double)mass_scale, res.saturated_steps, res.max_residual_m_s,
            res.max_heading_mrad, res.final_pos_mm, res.final_speed_m_s, res.final_steer_rate_rad_s,
-           res.final_mode, res.homing_s, res.homing_phi_err_rad);
+           res.final_mode, res.homing_s, res.homing_phi_err_rad, res.final_nu[0], res.final_nu[1],
+           res.final_nu[2]);
     printf("result: trajectory=%s model=%s rms_pos_mm=%.4f max_pos_mm=%.4f "
            "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s\n",
-           opt.trajectory == TRAJECTORY_CIRCLE ? "circle" : "ellipse",
+           opt.velocity_mode                     ? "velocity"
+           : opt.trajectory == TRAJECTORY_CIRCLE ? "circle"
+                                                 : "ellipse",
            opt.controller_wheel_dynamics ? "full" : "platform", res.rms_pos_mm, res.max_pos_mm,
            res.rms_heading_mrad, res.max_duty, res.steps,
            res.plant_failed    ? "plant"

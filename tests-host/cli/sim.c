@@ -97,6 +97,12 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     in.command.semi_x_m = path.semi_x_m;
     in.command.semi_y_m = path.semi_y_m;
     in.command.period_s = path.period_s;
+    if (options->velocity_mode) {
+        in.command.kind = CTL_CMD_VELOCITY;
+        for (int a = 0; a < 3; a++) {
+            in.command.velocity[a] = options->velocity[a];
+        }
+    }
     const struct ctl_command trajectory_command = in.command;
     if (options->home) {
         in.command.kind = CTL_CMD_HOME;
@@ -108,8 +114,9 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     long homing_steps = 0;
 
     const float dt = 1.0f / options->rate_hz;
-    const double duration =
-        options->duration_s > 0.0f ? (double)options->duration_s : (double)path.period_s + 1.0;
+    const double duration = options->duration_s > 0.0f ? (double)options->duration_s
+                            : options->velocity_mode   ? 10.0
+                                                       : (double)path.period_s + 1.0;
     const long steps = (long)floor(duration * (double)options->rate_hz + 0.5);
     if (options->csv != NULL) {
         csv_header(options->csv);
@@ -208,6 +215,9 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     plant_state(&plant, q, nu);
     plant_joints(&plant, angle, rate);
     result->final_speed_m_s = sqrt(nu[0] * nu[0] + nu[1] * nu[1]);
+    for (int a = 0; a < 3; a++) {
+        result->final_nu[a] = nu[a];
+    }
     result->final_steer_rate_rad_s = fmax(fabs(rate[1]), fmax(fabs(rate[3]), fabs(rate[5])));
     const long tracked = result->steps - homing_steps;
     if (tracked > 0) {

@@ -17,6 +17,8 @@ struct sim_options {
     float duration_s;               /**< <= 0: the trajectory's period plus 1 s of hold */
     float period_s;                 /**< <= 0: the paper's period (60 s circle, 30 s ellipse) */
     bool home;                      /**< start unhomed and home first */
+    bool velocity_mode;             /**< follow velocity[] instead of the trajectory */
+    float velocity[3];              /**< body-frame setpoint (m/s, m/s, rad/s) */
     bool have_initial_phi;          /**< false: (90, 90, 90) deg, or (40, 200, 298) deg with home */
     double initial_phi_rad[3];      /**< the plant's steering angles at the start */
     float stop_at_s;                /**< > 0: send the stop command at this time */
@@ -34,6 +36,7 @@ struct sim_result {
     double max_duty;
     double final_pos_mm;           /**< position error at the last step */
     double final_speed_m_s;        /**< true platform speed at the last step */
+    double final_nu[3];            /**< true body velocity at the last step */
     double final_steer_rate_rad_s; /**< largest true steering rate at the last step */
     int final_mode;
     double homing_s;           /**< time the homing took */

@@ -113,7 +113,8 @@ expect_bad "impulse speed" "--speed takes" -- impulse --phi 0,0,0 --speed nan
 expect_bad "impulse dangling option" "needs a value" -- impulse --phi
 expect_bad "impulse bad params" "$tmp/bad.params:2" -- impulse --phi 0,0,0 --params "$tmp/bad.params"
 expect_bad "bench bad seconds" "--seconds takes" -- bench --seconds 0
-expect_bad "sim no trajectory" "--trajectory circle|ellipse is required" -- sim
+expect_bad "sim no trajectory" "--trajectory circle|ellipse or --velocity VX,VY,W is required" -- sim
+expect_bad "sim bad velocity" "--velocity takes VX,VY,W" -- sim --velocity 1,2
 expect_bad "sim bad trajectory" "--trajectory takes circle or ellipse" -- sim --trajectory square
 expect_bad "sim bad rate" "--rate takes 100 to 20000 Hz" -- sim --trajectory circle --rate 5
 expect_bad "sim bad duration" "--duration takes" -- sim --trajectory circle --duration -1

@@ -22,7 +22,8 @@ field() {
 
 # check NAME EXPR: awk expression over rms, max, head, duty, sat, final,
 # speed, steer (final true speed and steering rate), mode (final mode),
-# homing (seconds it took) and phi_err (steering error right after it)
+# homing (seconds it took), phi_err (steering error right after it) and
+# vx, vy, w (the final true body velocity)
 check() {
     name=$1
     expr=$2
@@ -33,6 +34,7 @@ check() {
         -v fault="$(field "$name" fault)" -v speed="$(field "$name" final_speed_m_s)" \
         -v steer="$(field "$name" final_steer_rate_rad_s)" -v mode="$(field "$name" final_mode)" \
         -v homing="$(field "$name" homing_s)" -v phi_err="$(field "$name" homing_phi_err_rad)" \
+        -v vx="$(field "$name" final_vx)" -v vy="$(field "$name" final_vy)" -v w="$(field "$name" final_w)" \
         "BEGIN { print (fault == \"none\" && ($expr)) ? \"ok\" : \"no\" }")
     if [ "$ok" = ok ]; then
         echo "ok    $name: $line"
@@ -107,8 +109,20 @@ for h in home_a home_b home_c home_d home_e; do
     check "$h" "homing <= 30 && phi_err <= 3.1e-5 && max <= 10"
 done
 
+# Velocity setpoints: along the casters' direction; one that makes them swivel
+# (realistic motors: see docs/control.md for the frictionless case); and a
+# stop from a velocity setpoint, which must end at rest in HOLD.
+run vel_aligned --velocity 0,0.3,0 --duration 6
+run vel_turn --velocity 0.3,0.2,0.5 --duration 6 --params docs/examples/realistic-motors.params
+wait
+run vel_stop --velocity 0.3,0.2,0.5 --duration 8 --stop-at 4
+wait
+check vel_aligned "max <= 3 && vy > 0.299 && vy < 0.301 && vx * vx < 1e-6 && w * w < 1e-6"
+check vel_turn "max <= 5 && (vx - 0.3) ^ 2 < 1e-5 && (vy - 0.2) ^ 2 < 1e-5 && (w - 0.5) ^ 2 < 1e-5"
+check vel_stop "speed <= 1e-4 && mode == 1"
+
 if [ "$fails" -ne 0 ]; then
     echo "check_sim: $fails failed"
     exit 1
 fi
-echo "sim: 20 closed-loop checks passed"
+echo "sim: 23 closed-loop checks passed"
