@@ -7,7 +7,7 @@
 #include "kinematics.h"
 
 /* Default observer bandwidth and feedback (docs/control.md). */
-#define OBSERVER_BANDWIDTH_RAD_S 190.0f /* 30 Hz */
+#define OBSERVER_BANDWIDTH_RAD_S 700.0f /* 111 Hz, lowered at slow rates (estimator.c) */
 #define FEEDBACK_RAD_S           10.0f  /* closed-loop natural frequency, critically damped */
 
 bool ctl_config_default(struct ctl_config *config, const struct robot_params *robot,

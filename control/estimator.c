@@ -124,7 +124,11 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
                       const struct robot_model *model, const uint16_t counts[ACTUATOR_NJOINT],
                       uint8_t index_flags, const uint16_t index_counts[ACTUATOR_NJOINT], float dt_s)
 {
-    const float wn = config->observer_bandwidth_rad_s;
+    /*
+     * The observer is stable for w_n dt < 1; keep w_n dt <= 0.35 at slow
+     * rates (350 rad/s at 1 kHz, 175 at 500 Hz) and the configured w_n above.
+     */
+    const float wn = fmath_minf(config->observer_bandwidth_rad_s, ESTIMATOR_MAX_WN_DT / dt_s);
     const float k_pos = 2.0f * wn * dt_s;
     const float k_vel = wn * wn * dt_s;
     float step_rad[ACTUATOR_NJOINT];

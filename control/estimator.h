@@ -28,12 +28,15 @@
  */
 #define ESTIMATOR_STEER_WEIGHT 0.1f
 
+/* Largest observer bandwidth times period used (stability needs < 1). */
+#define ESTIMATOR_MAX_WN_DT 0.35f
+
 /** Constants derived from the actuator parameters and the observer bandwidth. */
 struct estimator_config {
     int32_t counts_per_rev[ACTUATOR_NJOINT]; /**< per joint revolution */
     float rad_per_count[ACTUATOR_NJOINT];
     float steer_index_rad[ROBOT_NCHAIN];
-    float observer_bandwidth_rad_s; /**< w_n */
+    float observer_bandwidth_rad_s; /**< w_n, capped per step at ESTIMATOR_MAX_WN_DT / dt */
     float steer_weight;             /**< weight of the steering rows in the fits (kin_forward_ls) */
 };
 
