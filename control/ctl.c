@@ -347,8 +347,8 @@ static void update_reference(struct ctl *ctl, float dt_s)
         homing_advance(ctl, dt_s);
         if (ctl->mode == CTL_MODE_HOMING && ctl->homing_phase == 2u) {
             homing_reference(ctl);
-        } else if (ctl->mode != CTL_MODE_HOLD) {
-            hold_reference(ctl);
+        } else {
+            hold_reference(ctl); /* swivelling, or just done (HOLD) or failed (IDLE) */
         }
         break;
     case CTL_MODE_HOLD:
@@ -356,6 +356,7 @@ static void update_reference(struct ctl *ctl, float dt_s)
         hold_reference(ctl);
         break;
     }
+    /* A path or a stop that just ended entered HOLD: hold from this step on. */
     if (ctl->mode == CTL_MODE_HOLD) {
         hold_reference(ctl);
     }
