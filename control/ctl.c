@@ -158,6 +158,12 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         ctl->homing_time_carry = 0.0f;
         ctl->faults = 0u;
         return CTL_COMMAND_ACCEPTED;
+    case CTL_CMD_CLEAR_FAULT:
+        if (ctl->mode != CTL_MODE_IDLE) {
+            return CTL_COMMAND_REJECTED_MODE; /* re-arming only with the motors off */
+        }
+        ctl->faults = 0u;
+        return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_STOP:
         if (ctl->mode == CTL_MODE_HOMING) {
             ctl->mode = CTL_MODE_IDLE; /* homing has no path to stop along: motors off */

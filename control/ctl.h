@@ -44,6 +44,7 @@ enum ctl_command_kind {
     CTL_CMD_VELOCITY = 4,
     CTL_CMD_STOP = 5,
     CTL_CMD_HOME = 6,
+    CTL_CMD_CLEAR_FAULT = 7, /**< clear the latched faults; only in IDLE (motors off) */
 };
 
 /** Result of the last command, in ctl_outputs.command_status. */
@@ -103,7 +104,7 @@ struct ctl_outputs {
 
 /*
  * Faults: each switched the motors off (IDLE) and stays set until the next
- * HOME command (issue 6 adds the rest and the clear command).
+ * HOME command or a CLEAR_FAULT command given in IDLE.
  */
 #define CTL_FAULT_ESTIMATE       (1u << 0) /**< the fit failed (non-finite input) */
 #define CTL_FAULT_HOMING_TIMEOUT (1u << 1) /**< a homing phase took over its timeout */

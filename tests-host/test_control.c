@@ -343,6 +343,23 @@ static void homing_that_never_sees_an_index_times_out_with_motors_off(void **sta
     for (int m = 0; m < 4; m++) {
         assert_float_equal(out.duty[m], 0.0f, 0.0f);
     }
+    /* The fault latches until a clear, which is taken only with the motors off. */
+    step_with(&ctl, &cmd, &out);
+    assert_true((out.faults & CTL_FAULT_HOMING_TIMEOUT) != 0u);
+    cmd.seq = 3;
+    cmd.kind = CTL_CMD_CLEAR_FAULT;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_ACCEPTED);
+    assert_int_equal(out.faults, 0u);
+    cmd.seq = 4;
+    cmd.kind = CTL_CMD_HOME;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.mode, CTL_MODE_HOMING);
+    cmd.seq = 5;
+    cmd.kind = CTL_CMD_CLEAR_FAULT;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_MODE);
+    assert_int_equal(out.mode, CTL_MODE_HOMING);
 }
 
 static void saturated_command_keeps_its_direction(void **state)
