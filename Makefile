@@ -4,6 +4,9 @@
 #   make run      the demonstration run (README.md)
 #   make host     build/host/omnicaster, the host command line
 #   make bench    closed form against the oracle, ns per evaluation
+#   make firmware build/target/omnicaster-f407.elf (.bin .hex .map .lst .su)
+#   make size     flash and RAM use of the firmware
+#   make flash    program a board over ST-Link with openocd (docs/board.md)
 #   make deps     install the Debian packages the build and tests need
 #   make format   reformat the sources with clang-format
 #   V=1           show the commands
@@ -19,8 +22,14 @@ Q :=
 endif
 
 HOST_CC   ?= gcc
-TARGET_CC := arm-none-eabi-gcc
-TARGET_NM := arm-none-eabi-nm
+TARGET_CC      := arm-none-eabi-gcc
+TARGET_NM      := arm-none-eabi-nm
+TARGET_OBJCOPY := arm-none-eabi-objcopy
+TARGET_OBJDUMP := arm-none-eabi-objdump
+TARGET_SIZE    := arm-none-eabi-size
+
+# Control rate of the firmware image, Hz (1000..10000, a divisor of 1 MHz).
+CONTROL_RATE_HZ ?= 1000
 
 WARNINGS := -std=c11 -Wall -Wextra -Werror -Wshadow -Wundef -Wdouble-promotion -Wconversion \
             -Wcast-align -Wstrict-prototypes -Wmissing-prototypes -Wvla -fno-common
@@ -31,7 +40,7 @@ DEPFLAGS := -MMD -MP
 
 LIB_DIRS := dynamics control
 LIB_SRC  := $(foreach d,$(LIB_DIRS),$(wildcard $(d)/*.c))
-INCLUDES := $(addprefix -I,$(LIB_DIRS)) -Itests-host -Itests-host/oracle -Itests-host/plant \
+INCLUDES := $(addprefix -I,$(LIB_DIRS)) -Ihal -Itests-host -Itests-host/oracle -Itests-host/plant \
             -Itests-host/cli
 # Host programs use POSIX (clock_gettime, fmemopen) and M_PI.
 HOST_DEFS := -D_DEFAULT_SOURCE
@@ -42,11 +51,15 @@ TEST_CFLAGS := $(WARNINGS) $(FPFLAGS) $(DEPFLAGS) -O1 -g -fno-omit-frame-pointer
 TEST_LDLIBS := -lcmocka -lm
 
 TARGET_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+FW_INCLUDES   := -Ihal -Idrivers -Istartup
 TARGET_CFLAGS := $(TARGET_ARCH) $(WARNINGS) $(FPFLAGS) $(DEPFLAGS) -O2 -g -ffreestanding \
-                 -fstack-usage -Wstack-usage=512 $(addprefix -I,$(LIB_DIRS))
+                 -ffunction-sections -fdata-sections -fstack-usage -Wstack-usage=512 \
+                 -fcallgraph-info=su $(addprefix -I,$(LIB_DIRS)) $(FW_INCLUDES)
 
 # Host programs (tests-host/): the command line, the oracle and the plant built on it.
 ORACLE_SRC := tests-host/oracle/oracle.c tests-host/plant/plant.c
+# The link protocol is shared by the firmware and the host tools.
+PROTO_SRC  := hal/protocol.c
 CLI_SRC    := $(wildcard tests-host/cli/*.c)
 CLI_MAIN   := tests-host/cli/main.c
 CLI_LIB    := $(filter-out $(CLI_MAIN),$(CLI_SRC))
@@ -60,30 +73,48 @@ host_obj = $(patsubst %.c,$(HOSTDIR)/obj/%.o,$(1))
 test_obj = $(patsubst %.c,$(TESTDIR)/obj/%.o,$(1))
 tgt_obj  = $(patsubst %.c,$(TGTDIR)/obj/%.o,$(1))
 
+# The firmware: startup, drivers, the application and one board under hal/.
+APP_SRC      := hal/app.c hal/protocol.c
+FW_COMMON    := $(wildcard startup/*.c) $(wildcard drivers/*.c) $(APP_SRC) $(LIB_SRC)
+FW_F407      := $(TGTDIR)/omnicaster-f407
+FW_F407_OBJ  := $(call tgt_obj,$(FW_COMMON) hal/f407/board.c)
+FW_LDFLAGS   := $(TARGET_ARCH) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--fatal-warnings
+FW_CONFIG    := $(TGTDIR)/config.stamp
+
 OMNICASTER      := $(HOSTDIR)/omnicaster
 OMNICASTER_TEST := $(TESTDIR)/omnicaster
 TARGET_LIB_OBJ  := $(call tgt_obj,$(LIB_SRC))
 
-.PHONY: all host test run bench deps deps-check format format-check clean target-lib
+.PHONY: all host test run bench deps deps-check format format-check clean target-lib \
+        firmware size flash FORCE
 .DEFAULT_GOAL := all
 
 all: host
 
 host: $(OMNICASTER)
 
-$(OMNICASTER): $(call host_obj,$(LIB_SRC) $(ORACLE_SRC) $(CLI_SRC))
+$(OMNICASTER): $(call host_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(CLI_SRC))
 	@echo "  LD      $@"
 	$(Q)$(HOST_CC) $(HOST_CFLAGS) -o $@ $^ -lm
 
-$(OMNICASTER_TEST): $(call test_obj,$(LIB_SRC) $(ORACLE_SRC) $(CLI_SRC))
+$(OMNICASTER_TEST): $(call test_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(CLI_SRC))
 	@echo "  LD      $@"
 	$(Q)$(HOST_CC) $(TEST_CFLAGS) -o $@ $^ -lm
 
 # Every test links the real libraries; fakes live beside the test.
 $(TESTDIR)/test_%: $(TESTDIR)/obj/tests-host/test_%.o \
-		$(call test_obj,$(LIB_SRC) $(ORACLE_SRC) $(CLI_LIB) $(TESTUTIL))
+		$(call test_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(CLI_LIB) $(TESTUTIL))
 	@echo "  LD      $@"
 	$(Q)$(HOST_CC) $(TEST_CFLAGS) -o $@ $^ $(TEST_LDLIBS)
+
+# The application's test runs hal/app.c on the fake board.
+$(TESTDIR)/test_app: $(call test_obj,hal/app.c tests-host/fake_hal.c)
+
+# Host tools for the firmware checks.
+FWCHECK := $(HOSTDIR)/fwcheck
+$(FWCHECK): $(call host_obj,tests-host/tools/fwcheck.c)
+	@echo "  LD      $@"
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) -o $@ $^
 
 $(HOSTDIR)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
@@ -102,6 +133,43 @@ $(TGTDIR)/obj/%.o: %.c
 
 target-lib: $(TARGET_LIB_OBJ)
 
+# Rebuild what depends on the build-time configuration when it changes.
+$(FW_CONFIG): FORCE
+	@mkdir -p $(dir $@)
+	@echo "CONTROL_RATE_HZ=$(CONTROL_RATE_HZ)" | cmp -s - $@ || \
+		echo "CONTROL_RATE_HZ=$(CONTROL_RATE_HZ)" > $@
+$(TGTDIR)/obj/hal/app.o: $(FW_CONFIG)
+$(TGTDIR)/obj/hal/app.o: TARGET_CFLAGS += -DAPP_CONTROL_RATE_HZ=$(CONTROL_RATE_HZ)
+
+firmware: $(FW_F407).elf
+
+$(FW_F407).elf: $(FW_F407_OBJ) linker/stm32f407vg.ld
+	@echo "  LD      $@"
+	$(Q)$(TARGET_CC) $(FW_LDFLAGS) -T linker/stm32f407vg.ld -Wl,-Map=$(FW_F407).map \
+		-o $@ $(FW_F407_OBJ) -lgcc
+	$(Q)$(TARGET_OBJCOPY) -O binary $@ $(FW_F407).bin
+	$(Q)$(TARGET_OBJCOPY) -O ihex $@ $(FW_F407).hex
+	$(Q)$(TARGET_OBJDUMP) -d -S $@ > $(FW_F407).lst
+	$(Q)cat $(FW_F407_OBJ:.o=.su) > $(FW_F407).su
+
+# The same image with deliberately wrong code added: fwcheck must reject it.
+FW_BAD := $(TGTDIR)/fwcheck-bad.elf
+$(FW_BAD): $(FW_F407_OBJ) $(call tgt_obj,tests-host/tools/fw_bad.c) linker/stm32f407vg.ld
+	@echo "  LD      $@"
+	$(Q)$(TARGET_CC) $(TARGET_ARCH) -nostdlib -nostartfiles -Wl,--gc-sections \
+		-T linker/stm32f407vg.ld -Wl,-u,fw_bad_value -Wl,-u,fw_bad_alloc \
+		-Wl,--unresolved-symbols=ignore-all -o $@ $(filter %.o,$^) -lgcc
+
+size: $(FW_F407).elf
+	$(Q)sh tests-host/scripts/fw_size.sh $(TARGET_SIZE) $<
+
+# openocd with the ST-Link of the board (docs/board.md gives the st-flash line too).
+flash: $(FW_F407).elf
+	openocd -f interface/stlink.cfg -f target/stm32f4x.cfg \
+		-c "program $< verify reset exit"
+
+FORCE:
+
 deps:
 	$(Q)sh tests-host/scripts/deps.sh install
 
@@ -111,11 +179,13 @@ deps-check:
 # The test run: every test binary, the CLI checks, the cross-compiled
 # library's symbol check and the format check, then one closing line.
 test: deps-check
-	$(Q)$(MAKE) --no-print-directory $(TEST_BINS) $(OMNICASTER_TEST) $(OMNICASTER) target-lib
+	$(Q)$(MAKE) --no-print-directory $(TEST_BINS) $(OMNICASTER_TEST) $(OMNICASTER) target-lib \
+		firmware $(FW_BAD) $(FWCHECK)
 	$(Q)sh tests-host/scripts/run_tests.sh $(TEST_BINS) \
 		"script:sh tests-host/scripts/check_target_objects.sh $(TARGET_NM) $(TARGET_LIB_OBJ)" \
 		"script:sh tests-host/scripts/check_cli.sh $(OMNICASTER_TEST)" \
 		"script:sh tests-host/scripts/check_sim.sh $(OMNICASTER)" \
+		"script:sh tests-host/scripts/check_firmware.sh $(FWCHECK) $(FW_F407).elf $(FW_BAD) $(TGTDIR)/obj" \
 		"script:sh tests-host/scripts/check_format.sh"
 
 bench: $(OMNICASTER)

@@ -1,0 +1,451 @@
+/*
+ * The firmware application (app.h). Data flow between the two contexts:
+ *   main loop -> tick: the command mailbox and the gains, written under
+ *                      hal_lock_tick(), so the tick sees them whole;
+ *   tick -> main loop: tick_count, faults, the command's result (single
+ *                      words) and the outputs snapshot (copied under the lock).
+ * Only the tick writes app->faults after init; clearing goes through the
+ * mailbox as a command, so there is one writer.
+ */
+#include "app.h"
+
+#include "fault_record.h"
+
+static struct app app_storage;
+
+struct app *app_instance(void)
+{
+    return &app_storage;
+}
+
+/* FNV-1a over a parameter table (zeroed before it was filled: no stray padding). */
+static uint32_t fnv1a(uint32_t hash, const void *data, size_t len)
+{
+    const uint8_t *b = (const uint8_t *)data;
+    for (size_t i = 0; i < len; i++) {
+        hash = (hash ^ b[i]) * 16777619u;
+    }
+    return hash;
+}
+
+bool app_init(struct app *app, uint32_t rate_hz, uint8_t board_id, uint32_t reset_cause,
+              uint32_t board_faults, const struct proto_fault_report *crash)
+{
+    __builtin_memset(app, 0, sizeof(*app));
+    if (rate_hz < APP_RATE_MIN_HZ || rate_hz > APP_RATE_MAX_HZ) {
+        return false;
+    }
+    struct robot_params robot;
+    struct actuator_params act;
+    __builtin_memset(&robot, 0, sizeof(robot));
+    __builtin_memset(&act, 0, sizeof(act));
+    robot_params_default(&robot);
+    actuator_params_default(&act);
+    actuator_reflect_rotors(&act, &robot);
+    if (!ctl_config_default(&app->config, &robot, &act, true)) {
+        return false;
+    }
+    app->param_hash = fnv1a(fnv1a(2166136261u, &robot, sizeof(robot)), &act, sizeof(act));
+    app->rate_hz = rate_hz;
+    app->dt_s = 1.0f / (float)rate_hz;
+    app->board_id = board_id;
+    app->telemetry_ticks = APP_TELEMETRY_DEFAULT_TICKS;
+    proto_parser_init(&app->parser);
+
+    /* At rest at the origin; the steering angles are unknown until homing. */
+    struct hal_encoder_sample sample;
+    hal_encoders_read(&sample);
+    const float pose[3] = {0.0f, 0.0f, 0.0f};
+    ctl_init(&app->ctl, &app->config, sample.counts, pose, NULL);
+
+    uint32_t faults = 0u;
+    if ((board_faults & (HAL_BOARD_CLOCK_HSI | HAL_BOARD_CLOCK_NO_PLL)) != 0u) {
+        faults |= APP_FAULT_CLOCK;
+    }
+    if ((reset_cause & HAL_RESET_WATCHDOG) != 0u) {
+        faults |= APP_FAULT_WATCHDOG;
+    }
+    if (crash != NULL) {
+        faults |= APP_FAULT_PREV_CRASH;
+        app->fault_report = *crash;
+        app->fault_report_pending = true;
+    }
+    app->faults = faults;
+    return true;
+}
+
+/* ---- The control tick -------------------------------------------------- */
+
+static bool motion_kind(uint8_t kind)
+{
+    return kind == CTL_CMD_HOLD || kind == CTL_CMD_TRAJECTORY || kind == CTL_CMD_VELOCITY ||
+           kind == CTL_CMD_HOME;
+}
+
+void app_control_tick(struct app *app)
+{
+    const uint32_t t0 = hal_cycles();
+    struct hal_encoder_sample sample;
+    hal_encoders_read(&sample);
+    struct ctl_inputs in;
+    __builtin_memcpy(in.counts, sample.counts, sizeof(in.counts));
+    in.index_flags = sample.index_flags;
+    __builtin_memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
+
+    uint32_t faults = app->faults;
+    if (hal_estop_active()) {
+        faults |= APP_FAULT_ESTOP;
+    }
+
+    /* At most one command per tick: a forced stop first, else the mailbox. */
+    bool took_mailbox = false;
+    uint8_t refused_status = CTL_COMMAND_ACCEPTED;
+    __builtin_memset(&in.command, 0, sizeof(in.command));
+    if ((faults & APP_FAULTS_MOTOR_OFF) != 0u && app->ctl.mode != CTL_MODE_IDLE) {
+        in.command.kind = CTL_CMD_IDLE;
+        app->ctl_seq++;
+    } else if (app->mailbox.seq != app->taken_mailbox_seq) {
+        app->taken_mailbox_seq = app->mailbox.seq;
+        took_mailbox = true;
+        const uint8_t kind = app->mailbox.kind;
+        if (motion_kind(kind) && (faults & APP_FAULTS_NO_MOTION) != 0u) {
+            refused_status = CTL_COMMAND_REJECTED_MODE;
+        } else if (kind == CTL_CMD_CLEAR_FAULT &&
+                   (app->ctl.mode != CTL_MODE_IDLE || hal_estop_active())) {
+            refused_status = CTL_COMMAND_REJECTED_MODE; /* only at rest, e-stop released */
+        } else {
+            in.command = app->mailbox;
+            app->ctl_seq++;
+            if (kind == CTL_CMD_CLEAR_FAULT) {
+                faults &= ~(APP_FAULTS_NO_MOTION & ~APP_FAULT_CTL);
+            }
+        }
+    }
+    in.command.seq = app->ctl_seq;
+
+    struct ctl_outputs out;
+    ctl_step(&app->ctl, &in, app->dt_s, &out);
+
+    faults = (faults & ~APP_FAULT_CTL) | (out.faults != 0u ? APP_FAULT_CTL : 0u);
+    if ((faults & APP_FAULTS_MOTOR_OFF) != 0u || out.mode == CTL_MODE_IDLE) {
+        hal_motors_off();
+        for (unsigned k = 0; k < HAL_NMOTOR; k++) {
+            out.duty[k] = 0.0f;
+        }
+    } else {
+        hal_motors_write(out.duty);
+    }
+    if (took_mailbox) {
+        app->mailbox_done_status =
+            refused_status != CTL_COMMAND_ACCEPTED ? refused_status : out.command_status;
+        app->mailbox_done_seq = app->taken_mailbox_seq;
+    }
+
+    app->snapshot = out;
+    app->snapshot_tick = app->tick_count;
+    const uint32_t cycles = hal_cycles() - t0;
+    app->cycles_last = cycles;
+    if (cycles > app->cycles_max) {
+        app->cycles_max = cycles;
+    }
+    app->cycles_sum += cycles;
+    if (++app->cycles_n == APP_CYCLE_WINDOW) {
+        app->cycles_mean = app->cycles_sum / APP_CYCLE_WINDOW;
+        app->cycles_sum = 0u;
+        app->cycles_n = 0u;
+    }
+    if (hal_tick_overrun()) {
+        faults |= APP_FAULT_OVERRUN;
+        app->overruns++;
+        hal_motors_off();
+    }
+    app->faults = faults;
+    app->tick_count = app->tick_count + 1u;
+}
+
+/* ---- The main loop ----------------------------------------------------- */
+
+static void send(struct app *app, uint8_t type, const uint8_t *payload, size_t len)
+{
+    uint8_t wire[PROTO_WIRE_MAX];
+    const size_t n = proto_encode(type, app->tx_seq, payload, len, wire);
+    if (n > 0u && hal_link_write(wire, n)) {
+        app->tx_seq++;
+    } else {
+        app->tx_dropped++;
+    }
+}
+
+static void send_ack(struct app *app, uint8_t type, uint8_t seq, uint8_t result)
+{
+    if (result != PROTO_OK) {
+        app->rx_rejected++;
+    }
+    const struct proto_ack ack = {type, seq, result};
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    send(app, PROTO_ACK, payload, proto_pack_ack(&ack, payload));
+}
+
+static void send_info(struct app *app)
+{
+    const struct proto_info info = {
+        .protocol_version = PROTO_VERSION,
+        .board = app->board_id,
+        .control_rate_hz = app->rate_hz,
+        .cpu_hz = hal_cpu_hz(),
+        .param_hash = app->param_hash,
+        .boot_count = fault_record_noinit.boot_count,
+        .reset_cause = hal_reset_cause(),
+        .board_faults = hal_board_faults(),
+    };
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    send(app, PROTO_INFO, payload, proto_pack_info(&info, payload));
+}
+
+static bool gain_ok(float g, float max)
+{
+    return g == g && g >= 0.0f && g <= max; /* g == g: not NaN */
+}
+
+/* Post a command for the tick; its ACK follows when the tick has taken it. */
+static void post_command(struct app *app, const struct proto_frame *f, const struct ctl_command *c)
+{
+    if (app->ack_pending) {
+        send_ack(app, f->type, f->seq, PROTO_REFUSED); /* one command in flight at a time */
+        return;
+    }
+    const uint32_t saved = hal_lock_tick();
+    const uint32_t seq = app->mailbox.seq + 1u;
+    app->mailbox = *c;
+    app->mailbox.seq = seq;
+    hal_unlock_tick(saved);
+    app->ack_pending = true;
+    app->ack_type = f->type;
+    app->ack_frame_seq = f->seq;
+}
+
+static void handle_frame(struct app *app, const struct proto_frame *f)
+{
+    struct ctl_command cmd;
+    __builtin_memset(&cmd, 0, sizeof(cmd));
+    switch (f->type) {
+    case PROTO_HEARTBEAT:
+        if (f->len != 0u) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+        }
+        return;
+    case PROTO_COMMAND: {
+        struct proto_command m;
+        if (!proto_unpack_command(f, &m)) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            return;
+        }
+        if (m.kind == CTL_CMD_NONE || m.kind == CTL_CMD_CLEAR_FAULT) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_VALUE); /* clearing has its own message */
+            return;
+        }
+        cmd.kind = m.kind;
+        cmd.trajectory = m.trajectory;
+        cmd.semi_x_m = m.semi_x_m;
+        cmd.semi_y_m = m.semi_y_m;
+        cmd.period_s = m.period_s;
+        __builtin_memcpy(cmd.velocity, m.velocity, sizeof(cmd.velocity));
+        post_command(app, f, &cmd);
+        return;
+    }
+    case PROTO_CLEAR_FAULT:
+        if (f->len != 0u) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            return;
+        }
+        cmd.kind = CTL_CMD_CLEAR_FAULT;
+        post_command(app, f, &cmd);
+        return;
+    case PROTO_SET_GAINS: {
+        struct proto_gains g;
+        if (!proto_unpack_gains(f, &g)) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            return;
+        }
+        for (int a = 0; a < 3; a++) {
+            if (!gain_ok(g.kp_1_s2[a], APP_GAIN_KP_MAX_1_S2) ||
+                !gain_ok(g.kv_1_s[a], APP_GAIN_KV_MAX_1_S)) {
+                send_ack(app, f->type, f->seq, PROTO_BAD_VALUE);
+                return;
+            }
+        }
+        const uint32_t saved = hal_lock_tick();
+        __builtin_memcpy(app->config.gains.kp_1_s2, g.kp_1_s2, sizeof(g.kp_1_s2));
+        __builtin_memcpy(app->config.gains.kv_1_s, g.kv_1_s, sizeof(g.kv_1_s));
+        hal_unlock_tick(saved);
+        send_ack(app, f->type, f->seq, PROTO_OK);
+        return;
+    }
+    case PROTO_SET_TELEMETRY: {
+        if (f->len != 2u) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            return;
+        }
+        const uint32_t ticks = (uint32_t)f->payload[0] | (uint32_t)f->payload[1] << 8;
+        if (ticks > APP_TELEMETRY_MAX_TICKS) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_VALUE);
+            return;
+        }
+        app->telemetry_ticks = ticks;
+        send_ack(app, f->type, f->seq, PROTO_OK);
+        return;
+    }
+    case PROTO_GET_INFO:
+        if (f->len != 0u) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            return;
+        }
+        send_info(app);
+        if ((app->faults & APP_FAULT_PREV_CRASH) != 0u) {
+            app->fault_report_pending = true; /* repeated until cleared */
+        }
+        return;
+    default:
+        send_ack(app, f->type, f->seq, PROTO_UNKNOWN);
+        return;
+    }
+}
+
+static uint8_t ack_result(uint8_t status)
+{
+    switch (status) {
+    case CTL_COMMAND_ACCEPTED:
+        return PROTO_OK;
+    case CTL_COMMAND_REJECTED_MODE:
+        return PROTO_REFUSED;
+    default:
+        return PROTO_BAD_VALUE;
+    }
+}
+
+static void send_telemetry(struct app *app)
+{
+    struct proto_telemetry t;
+    const uint32_t saved = hal_lock_tick();
+    const struct ctl_outputs *o = &app->snapshot;
+    t.tick = app->snapshot_tick;
+    t.mode = o->mode;
+    t.command_status = o->command_status;
+    t.ctl_status = o->status;
+    t.ctl_faults = o->faults;
+    t.app_faults = app->faults;
+    __builtin_memcpy(t.pose_est, o->telemetry.pose_est, sizeof(t.pose_est));
+    __builtin_memcpy(t.pose_des, o->telemetry.pose_des, sizeof(t.pose_des));
+    __builtin_memcpy(t.nu_est, o->telemetry.nu_est, sizeof(t.nu_est));
+    __builtin_memcpy(t.phi_rad, o->telemetry.phi_rad, sizeof(t.phi_rad));
+    __builtin_memcpy(t.duty, o->duty, sizeof(t.duty));
+    t.residual_m_s = o->telemetry.residual_m_s;
+    t.limit_scale = o->telemetry.limit_scale;
+    t.isr_cycles_last = app->cycles_last;
+    t.isr_cycles_max = app->cycles_max;
+    t.isr_cycles_mean = app->cycles_mean;
+    hal_unlock_tick(saved);
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    send(app, PROTO_TELEMETRY, payload, proto_pack_telemetry(&t, payload));
+}
+
+static void send_status(struct app *app, uint32_t tick)
+{
+    const struct proto_status s = {
+        .tick = tick,
+        .rx_frames = app->parser.stats.frames,
+        .rx_crc_errors = app->parser.stats.crc_errors,
+        .rx_bad_frames = app->parser.stats.bad_frames,
+        .rx_overflows = app->parser.stats.overflows,
+        .rx_rejected = app->rx_rejected,
+        .tx_dropped = app->tx_dropped,
+        .overruns = app->overruns,
+        .stack_free_bytes = hal_stack_free_bytes(),
+        .app_faults = app->faults,
+    };
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    send(app, PROTO_STATUS, payload, proto_pack_status(&s, payload));
+}
+
+void app_poll(struct app *app)
+{
+    /* Up to APP_RX_BYTES_PER_POLL bytes a pass: bounded work, and more than
+     * the link delivers between two ticks at any supported rate and baud. */
+    uint8_t bytes[64];
+    struct proto_frame frame;
+    for (size_t total = 0; total < APP_RX_BYTES_PER_POLL;) {
+        const size_t n = hal_link_read(bytes, sizeof(bytes));
+        for (size_t i = 0; i < n; i++) {
+            if (proto_parser_feed(&app->parser, bytes[i], &frame)) {
+                handle_frame(app, &frame);
+            }
+        }
+        if (n < sizeof(bytes)) {
+            break;
+        }
+        total += n;
+    }
+    if (app->ack_pending && app->mailbox_done_seq == app->mailbox.seq) {
+        app->ack_pending = false;
+        send_ack(app, app->ack_type, app->ack_frame_seq, ack_result(app->mailbox_done_status));
+    }
+    if (app->fault_report_pending) {
+        uint8_t payload[PROTO_PAYLOAD_MAX];
+        const size_t len = proto_pack_fault_report(&app->fault_report, payload);
+        const uint32_t dropped = app->tx_dropped;
+        send(app, PROTO_FAULT_REPORT, payload, len);
+        app->fault_report_pending = app->tx_dropped != dropped; /* retry when it did not fit */
+    }
+    const uint32_t tick = app->tick_count;
+    if (app->telemetry_ticks != 0u && tick - app->last_telemetry_tick >= app->telemetry_ticks) {
+        app->last_telemetry_tick = tick;
+        send_telemetry(app);
+    }
+    if (tick - app->last_status_tick >= app->rate_hz) {
+        app->last_status_tick = tick;
+        send_status(app, tick);
+    }
+    /* Fed only when the control tick has run since the last feed: a stalled
+     * tick or a stalled main loop both end in a watchdog reset. */
+    if (tick != app->last_fed_tick) {
+        app->last_fed_tick = tick;
+        hal_watchdog_feed();
+    }
+}
+
+/* Take the last boot's fault record, if it holds an unreported fault. */
+static bool take_crash(struct proto_fault_report *out)
+{
+    struct fault_record *r = &fault_record_noinit;
+    if (r->magic != FAULT_RECORD_MAGIC || r->check != fault_record_check(r) || r->pending == 0u) {
+        return false;
+    }
+    *out = (struct proto_fault_report){
+        r->boot_count, r->fault_count, r->exception, r->r0,   r->r1,   r->r2,    r->r3,  r->r12,
+        r->lr,         r->pc,          r->xpsr,      r->cfsr, r->hfsr, r->mmfar, r->bfar};
+    r->pending = 0u;
+    r->check = fault_record_check(r);
+    return true;
+}
+
+void app_main(void)
+{
+    struct app *app = app_instance();
+    hal_init();
+    struct proto_fault_report crash;
+    const bool crashed = take_crash(&crash);
+    const bool ok = app_init(app, APP_CONTROL_RATE_HZ, hal_board_id(), hal_reset_cause(),
+                             hal_board_faults(), crashed ? &crash : NULL);
+    const uint32_t period_us = 1000000u / APP_CONTROL_RATE_HZ;
+    const uint32_t wdg_us = APP_WATCHDOG_PERIODS * period_us;
+    hal_watchdog_start(wdg_us > APP_WATCHDOG_MIN_US ? wdg_us : APP_WATCHDOG_MIN_US);
+    if (!ok || !hal_tick_start(APP_CONTROL_RATE_HZ)) {
+        /* Motors stay off; the watchdog is never fed and resets the board. */
+        hal_motors_off();
+        app->faults |= APP_FAULT_TICK;
+    }
+    for (;;) {
+        app_poll(app);
+        hal_idle();
+    }
+}

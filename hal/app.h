@@ -1,0 +1,130 @@
+/*
+ * The firmware application: init, the main loop and the control-interrupt
+ * glue between hal/ and ctl_step(). It uses hal.h only, so the same file
+ * runs on the robot's board, on the QEMU board and against the host fake.
+ *
+ *   control tick (hal interrupt) -> app_control_tick():
+ *       encoders -> ctl_step -> limits and faults -> motors; snapshot for the main loop
+ *   main loop -> app_poll():
+ *       link bytes -> frames -> commands (mailbox) ; telemetry, status, acks out ;
+ *       watchdog fed only when a control tick ran since the last feed
+ */
+#ifndef OMNICASTER_APP_H
+#define OMNICASTER_APP_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "ctl.h"
+#include "hal.h"
+#include "protocol.h"
+
+/* Firmware faults (app_faults). The first group switches the motors off and
+ * latches until PROTO_CLEAR_FAULT with the robot in IDLE; the second group
+ * refuses motion commands until cleared; the last is a warning only. */
+#define APP_FAULT_OVERRUN    (1u << 0)  /**< a control tick ran late (missed its period) */
+#define APP_FAULT_ESTOP      (1u << 1)  /**< the e-stop input was active */
+#define APP_FAULT_CTL        (1u << 2)  /**< the controller latched a fault (ctl_faults) */
+#define APP_FAULT_TICK       (1u << 3)  /**< the control tick could not be started */
+#define APP_FAULT_PREV_CRASH (1u << 8)  /**< the last boot ended in a fault handler */
+#define APP_FAULT_WATCHDOG   (1u << 9)  /**< the last boot ended in a watchdog reset */
+#define APP_FAULT_CLOCK      (1u << 16) /**< not on the crystal (HAL_BOARD_CLOCK_*) */
+
+#define APP_FAULTS_MOTOR_OFF (APP_FAULT_OVERRUN | APP_FAULT_ESTOP | APP_FAULT_CTL | APP_FAULT_TICK)
+#define APP_FAULTS_NO_MOTION (APP_FAULTS_MOTOR_OFF | APP_FAULT_PREV_CRASH | APP_FAULT_WATCHDOG)
+
+#define APP_RATE_MIN_HZ             1000u
+#define APP_RATE_MAX_HZ             10000u
+#define APP_RATE_DEFAULT_HZ         1000u
+#define APP_TELEMETRY_DEFAULT_TICKS 20u /**< 50 Hz at 1 kHz */
+#define APP_TELEMETRY_MAX_TICKS     10000u
+#define APP_GAIN_KP_MAX_1_S2        400.0f
+#define APP_GAIN_KV_MAX_1_S         80.0f
+/** Watchdog timeout, at least this many control periods at the fastest LSI. */
+#define APP_WATCHDOG_PERIODS 8u
+/** ...and never below this, so that a long main-loop pass (a frame) is covered. */
+#define APP_WATCHDOG_MIN_US 2000u
+/** Link bytes parsed per main-loop pass at most. */
+#define APP_RX_BYTES_PER_POLL 512u
+/** Cycle statistics window (ticks); a power of two. */
+#define APP_CYCLE_WINDOW 1024u
+
+/** The firmware's control rate: a build-time choice (make CONTROL_RATE_HZ=N). */
+#ifndef APP_CONTROL_RATE_HZ
+#define APP_CONTROL_RATE_HZ APP_RATE_DEFAULT_HZ
+#endif
+_Static_assert(APP_CONTROL_RATE_HZ >= APP_RATE_MIN_HZ && APP_CONTROL_RATE_HZ <= APP_RATE_MAX_HZ &&
+                   1000000 % APP_CONTROL_RATE_HZ == 0,
+               "control rate: 1..10 kHz, a divisor of 1 MHz");
+
+/** Application state; one instance (app_instance()). */
+struct app {
+    struct ctl_config config; /**< gains change only under hal_lock_tick() */
+    struct ctl ctl;
+    uint32_t rate_hz;
+    float dt_s;
+    uint32_t param_hash;
+    uint8_t board_id;
+
+    /* Main loop -> tick: the command mailbox, under hal_lock_tick(). */
+    struct ctl_command mailbox; /**< seq counts commands from the link */
+    volatile bool clear_request;
+
+    /* Tick -> main loop. */
+    volatile uint32_t tick_count;
+    volatile uint32_t faults;             /**< APP_FAULT_*; written by the tick only (after init) */
+    volatile uint32_t mailbox_done_seq;   /**< the last mailbox seq the tick took */
+    volatile uint8_t mailbox_done_status; /**< its enum ctl_command_status */
+    uint32_t overruns;
+    struct ctl_outputs snapshot; /**< the last step's outputs, under hal_lock_tick() */
+    uint32_t snapshot_tick;
+    uint32_t cycles_last;
+    uint32_t cycles_max;
+    uint32_t cycles_mean;
+    uint32_t cycles_sum;
+    uint32_t cycles_n;
+
+    /* Tick only. */
+    uint32_t ctl_seq; /**< seq given to ctl_step: the tick's own count */
+    uint32_t taken_mailbox_seq;
+
+    /* Main loop only. */
+    struct proto_parser parser;
+    uint8_t tx_seq;
+    uint32_t telemetry_ticks;
+    uint32_t last_telemetry_tick;
+    uint32_t last_status_tick;
+    uint32_t last_fed_tick;
+    uint32_t rx_rejected;
+    uint32_t tx_dropped;
+    bool ack_pending;
+    uint8_t ack_type;
+    uint8_t ack_frame_seq;
+    bool fault_report_pending;
+    struct proto_fault_report fault_report;
+};
+
+/** The one instance. */
+struct app *app_instance(void);
+
+/**
+ * Set up the controller (default robot, docs/params.md), counters and
+ * state at @p rate_hz. @p board_id goes into PROTO_INFO. @p reset_cause,
+ * @p board_faults: HAL_RESET_*, HAL_BOARD_*; @p crash: the fault record of the
+ * last boot if it ended in a fault handler, else NULL.
+ * @return false if the rate is out of range or the parameters do not check.
+ * Context: init (before the tick starts).
+ */
+bool app_init(struct app *app, uint32_t rate_hz, uint8_t board_id, uint32_t reset_cause,
+              uint32_t board_faults, const struct proto_fault_report *crash);
+
+/** One control period. Context: the control tick interrupt; never blocks. */
+void app_control_tick(struct app *app);
+
+/** The firmware's entry (from the reset handler): init, then the main loop forever. */
+__attribute__((noreturn)) void app_main(void);
+
+/** One pass of the main loop: link in, frames out, watchdog. Context: main; never blocks. */
+void app_poll(struct app *app);
+
+#endif /* OMNICASTER_APP_H */

@@ -1,0 +1,331 @@
+/*
+ * hal.h for the robot's STM32F407 board; the pin map is in board.h and
+ * docs/board.md.
+ */
+#include "board.h"
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "app.h"
+#include "cortex.h"
+#include "exti.h"
+#include "gpio.h"
+#include "hal.h"
+#include "irqs_stm32f407.h"
+#include "iwdg.h"
+#include "rcc.h"
+#include "startup.h"
+#include "tim.h"
+#include "usart.h"
+
+#define USART3 ((struct usart_regs *)0x40004800u)
+
+/* Encoder timers in motor order, with their CH1, CH2 and CH3 (index) pins. */
+static struct tim_regs *const enc_tim[HAL_NJOINT] = {TIM1, TIM8, TIM2, TIM3, TIM4, TIM5};
+static const struct {
+    struct gpio_pin a, b, index;
+    uint8_t af;
+} enc_pins[HAL_NJOINT] = {
+    {{GPIOE, 9}, {GPIOE, 11}, {GPIOE, 13}, 1}, /* TIM1 */
+    {{GPIOC, 6}, {GPIOC, 7}, {GPIOC, 8}, 3},   /* TIM8 */
+    {{GPIOA, 15}, {GPIOB, 3}, {GPIOB, 10}, 1}, /* TIM2 */
+    {{GPIOB, 4}, {GPIOB, 5}, {GPIOB, 0}, 2},   /* TIM3 */
+    {{GPIOB, 6}, {GPIOB, 7}, {GPIOB, 8}, 2},   /* TIM4 */
+    {{GPIOA, 0}, {GPIOA, 1}, {GPIOA, 2}, 2},   /* TIM5 */
+};
+
+/* Motors: PWM timer and channel, direction pin. */
+static const struct {
+    struct tim_regs *tim;
+    uint8_t ch;
+    struct gpio_pin pwm;
+    uint8_t af;
+    struct gpio_pin dir;
+} motors[HAL_NMOTOR] = {
+    {TIM9, 0, {GPIOE, 5}, 3, {GPIOD, 0}},
+    {TIM9, 1, {GPIOE, 6}, 3, {GPIOD, 1}},
+    {TIM12, 0, {GPIOB, 14}, 9, {GPIOD, 2}},
+    {TIM12, 1, {GPIOB, 15}, 9, {GPIOD, 3}},
+};
+
+static const struct gpio_pin pin_driver_enable = {GPIOD, 4}; /* high: drivers on */
+static const struct gpio_pin pin_estop = {GPIOE, 4};         /* high: e-stop (loop open) */
+static const struct gpio_pin pin_led_ok = {GPIOD, 12};
+static const struct gpio_pin pin_led_fault = {GPIOD, 14};
+static const struct gpio_pin pin_link_tx = {GPIOD, 8};
+static const struct gpio_pin pin_link_rx = {GPIOD, 9};
+
+/* Every interrupt this board enables; tests-host/scripts/check_firmware.sh
+ * checks that each has its own handler in the vector table. */
+__attribute__((section(".board_irqs"), used)) static const struct board_irq board_irqs[] = {
+    {BOARD_IRQ_EXTI4, BOARD_PRIO_ESTOP, {0, 0}},
+    {BOARD_IRQ_TIM7, BOARD_PRIO_TICK, {0, 0}},
+    {BOARD_IRQ_USART3, BOARD_PRIO_LINK, {0, 0}},
+};
+
+static struct {
+    struct rcc_clocks clocks;
+    uint32_t board_faults;
+    uint32_t reset_cause;
+    uint32_t pwm_period[HAL_NMOTOR];
+    volatile bool estop; /* latched by the e-stop interrupt, re-read from the pin */
+    struct usart link;
+} board;
+
+extern uint32_t _stack_bottom, _stack_top; /* linker script */
+
+static uint32_t reset_cause_from(uint32_t csr)
+{
+    uint32_t cause = 0u;
+    if ((csr & (RCC_CSR_PORRSTF | RCC_CSR_BORRSTF)) != 0u) {
+        cause |= HAL_RESET_POWER;
+    }
+    if ((csr & RCC_CSR_IWDGRSTF) != 0u) {
+        cause |= HAL_RESET_WATCHDOG;
+    }
+    if ((csr & RCC_CSR_SFTRSTF) != 0u) {
+        cause |= HAL_RESET_SOFTWARE;
+    }
+    if ((csr & (RCC_CSR_WWDGRSTF | RCC_CSR_LPWRRSTF)) != 0u) {
+        cause |= HAL_RESET_OTHER;
+    }
+    if (cause == 0u && (csr & RCC_CSR_PINRSTF) != 0u) {
+        cause = HAL_RESET_PIN; /* every reset also sets PINRSTF: only alone is it the pin */
+    }
+    return cause;
+}
+
+void hal_init(void)
+{
+    /* Drivers off before anything else can go wrong. */
+    RCC->AHB1ENR |= RCC_AHB1ENR_GPIOAEN | RCC_AHB1ENR_GPIOBEN | RCC_AHB1ENR_GPIOCEN |
+                    RCC_AHB1ENR_GPIODEN | RCC_AHB1ENR_GPIOEEN | RCC_AHB1ENR_CCMDATARAMEN |
+                    RCC_AHB1ENR_DMA1EN;
+    gpio_output(pin_driver_enable, false);
+
+    board.reset_cause = reset_cause_from(rcc_take_reset_flags());
+    rcc_clock_init(200000u, &board.clocks);
+    if (board.clocks.source != RCC_SOURCE_HSE_PLL) {
+        board.board_faults |= HAL_BOARD_CLOCK_HSI;
+    }
+    if (board.clocks.source == RCC_SOURCE_HSI) {
+        board.board_faults |= HAL_BOARD_CLOCK_NO_PLL;
+    }
+
+    /* Faults get their own handlers; divide by zero traps. */
+    SCB->SHCSR |= SCB_SHCSR_MEMFAULTENA | SCB_SHCSR_BUSFAULTENA | SCB_SHCSR_USGFAULTENA;
+    SCB->CCR |= SCB_CCR_DIV_0_TRP;
+    cortex_cycle_counter_start();
+
+    RCC->APB1ENR |= RCC_APB1ENR_TIM2EN | RCC_APB1ENR_TIM3EN | RCC_APB1ENR_TIM4EN |
+                    RCC_APB1ENR_TIM5EN | RCC_APB1ENR_TIM7EN | RCC_APB1ENR_TIM12EN |
+                    (1u << 18); /* USART3EN */
+    RCC->APB2ENR |=
+        RCC_APB2ENR_TIM1EN | RCC_APB2ENR_TIM8EN | RCC_APB2ENR_TIM9EN | RCC_APB2ENR_SYSCFGEN;
+
+    for (unsigned k = 0; k < HAL_NJOINT; k++) {
+        gpio_alternate(enc_pins[k].a, enc_pins[k].af, GPIO_PULL_UP);
+        gpio_alternate(enc_pins[k].b, enc_pins[k].af, GPIO_PULL_UP);
+        gpio_alternate(enc_pins[k].index, enc_pins[k].af, GPIO_PULL_DOWN);
+        struct tim_regs *t = enc_tim[k];
+        tim_encoder_init(t, BOARD_ENCODER_FILTER);
+        /* CH3 captures the counter on the index's rising edge, in hardware:
+         * CC3S = 01 (TI3), same filter, CC3E. */
+        t->CCMR2 = (1u << 0) | ((uint32_t)BOARD_ENCODER_FILTER << 4);
+        t->CCER |= 1u << 8;
+        t->SR = 0u;
+    }
+
+    for (unsigned m = 0; m < HAL_NMOTOR; m++) {
+        gpio_output(motors[m].dir, false);
+        gpio_alternate(motors[m].pwm, motors[m].af, GPIO_PULL_DOWN);
+    }
+    const uint32_t p9 = tim_pwm_init(TIM9, board.clocks.tim_apb2_hz, BOARD_PWM_HZ, false);
+    const uint32_t p12 = tim_pwm_init(TIM12, board.clocks.tim_apb1_hz, BOARD_PWM_HZ, false);
+    board.pwm_period[0] = p9;
+    board.pwm_period[1] = p9;
+    board.pwm_period[2] = p12;
+    board.pwm_period[3] = p12;
+
+    gpio_input(pin_estop, GPIO_PULL_UP);
+    exti_line_init(4u, 4u /* port E */, true, true);
+    board.estop = gpio_read(pin_estop);
+
+    gpio_output(pin_led_ok, false);
+    gpio_output(pin_led_fault, board.board_faults != 0u);
+
+    gpio_alternate(pin_link_tx, 7u, GPIO_PULL_NONE);
+    gpio_alternate(pin_link_rx, 7u, GPIO_PULL_UP);
+    usart_init(&board.link, USART3, board.clocks.pclk1_hz, BOARD_LINK_BAUD, &DMA1->S[1], 4u);
+}
+
+bool hal_tick_start(uint32_t rate_hz)
+{
+    if (rate_hz < APP_RATE_MIN_HZ || rate_hz > APP_RATE_MAX_HZ ||
+        !tim_tick_init(TIM7, board.clocks.tim_apb1_hz, rate_hz)) {
+        board.board_faults |= HAL_BOARD_TICK_RATE;
+        return false;
+    }
+    for (size_t i = 0; i < sizeof(board_irqs) / sizeof(board_irqs[0]); i++) {
+        cortex_irq_enable(board_irqs[i].irq, board_irqs[i].prio);
+    }
+    gpio_write(pin_led_ok, true);
+    return true;
+}
+
+bool hal_tick_overrun(void)
+{
+    return (TIM7->SR & TIM_SR_UIF) != 0u;
+}
+
+void hal_encoders_read(struct hal_encoder_sample *sample)
+{
+    /* The six counters first, back to back: a few bus cycles apart. */
+    for (unsigned k = 0; k < HAL_NJOINT; k++) {
+        sample->counts[k] = (uint16_t)enc_tim[k]->CNT;
+    }
+    uint8_t flags = 0u;
+    for (unsigned k = 0; k < HAL_NJOINT; k++) {
+        sample->index_counts[k] = 0u;
+        if ((enc_tim[k]->SR & (1u << 3)) != 0u) { /* CC3IF; reading CCR3 clears it */
+            sample->index_counts[k] = (uint16_t)enc_tim[k]->CCR[2];
+            flags |= (uint8_t)(1u << k);
+        }
+    }
+    sample->index_flags = flags;
+}
+
+void hal_motors_write(const float duty[HAL_NMOTOR])
+{
+    if (board.estop || gpio_read(pin_estop)) {
+        hal_motors_off();
+        return;
+    }
+    for (unsigned m = 0; m < HAL_NMOTOR; m++) {
+        float d = duty[m];
+        const bool reverse = d < 0.0f;
+        d = reverse ? -d : d;
+        d = d > 1.0f ? 1.0f : d;
+        d = d == d ? d : 0.0f; /* NaN: off */
+        gpio_write(motors[m].dir, reverse);
+        tim_pwm_set(motors[m].tim, motors[m].ch, (uint32_t)(d * (float)board.pwm_period[m]));
+    }
+    gpio_write(pin_driver_enable, true);
+}
+
+void hal_motors_off(void)
+{
+    gpio_write(pin_driver_enable, false);
+    for (unsigned m = 0; m < HAL_NMOTOR; m++) {
+        tim_pwm_set(motors[m].tim, motors[m].ch, 0u);
+    }
+}
+
+void hal_motors_emergency_off(void)
+{
+    /* Registers only: driver enable low (PD4), every compare to zero. */
+    GPIOD->BSRR = 1u << (4u + 16u);
+    TIM9->CCR[0] = 0u;
+    TIM9->CCR[1] = 0u;
+    TIM12->CCR[0] = 0u;
+    TIM12->CCR[1] = 0u;
+}
+
+bool hal_estop_active(void)
+{
+    return board.estop || gpio_read(pin_estop);
+}
+
+/* The e-stop edge: drivers off at once, in the interrupt. */
+void exti4_isr(void)
+{
+    (void)exti_take_pending(1u << 4);
+    if (gpio_read(pin_estop)) {
+        hal_motors_emergency_off();
+        board.estop = true;
+    } else {
+        board.estop = false; /* the loop closed again; the app's fault stays latched */
+    }
+}
+
+void tim7_isr(void)
+{
+    TIM7->SR = ~TIM_SR_UIF;
+    app_control_tick(app_instance());
+}
+
+void usart3_isr(void)
+{
+    usart_tx_irq(&board.link);
+}
+
+size_t hal_link_read(uint8_t *out, size_t max)
+{
+    return usart_read(&board.link, out, max);
+}
+
+bool hal_link_write(const uint8_t *data, size_t len)
+{
+    return usart_write(&board.link, data, len);
+}
+
+void hal_watchdog_start(uint32_t timeout_min_us)
+{
+    (void)iwdg_start(timeout_min_us);
+}
+
+void hal_watchdog_feed(void)
+{
+    iwdg_feed();
+}
+
+uint32_t hal_cycles(void)
+{
+    return cortex_cycles();
+}
+
+uint8_t hal_board_id(void)
+{
+    return BOARD_ID;
+}
+
+uint32_t hal_cpu_hz(void)
+{
+    return board.clocks.sysclk_hz;
+}
+
+uint32_t hal_board_faults(void)
+{
+    return board.board_faults;
+}
+
+uint32_t hal_reset_cause(void)
+{
+    return board.reset_cause;
+}
+
+uint32_t hal_stack_free_bytes(void)
+{
+    const uint32_t *w = &_stack_bottom;
+    while (w < &_stack_top && *w == STARTUP_STACK_PAINT) {
+        w++;
+    }
+    return (uint32_t)((uintptr_t)w - (uintptr_t)&_stack_bottom);
+}
+
+uint32_t hal_lock_tick(void)
+{
+    return cortex_basepri_raise(BOARD_PRIO_TICK);
+}
+
+void hal_unlock_tick(uint32_t saved)
+{
+    cortex_basepri_restore(saved);
+}
+
+void hal_idle(void)
+{
+    cortex_wfi();
+}

@@ -1,0 +1,122 @@
+/*
+ * The robot's hardware interface: encoders, motors, control tick, serial
+ * link, watchdog, e-stop, cycle counter. One implementation per board
+ * (hal/f407/ for the robot's STM32F407 board, a fake in tests-host/ for the
+ * host tests); the Makefile picks one at link time. The application
+ * (hal/app.c) sees the hardware only through this header.
+ *
+ * Calling contexts: "init" = before hal_tick_start(); "tick" = the control
+ * interrupt (app_control_tick()); "main" = the main loop.
+ */
+#ifndef OMNICASTER_HAL_H
+#define OMNICASTER_HAL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#define HAL_NJOINT 6u /**< encoders, motor order: drive1, steer1, drive2, steer2, drive3, steer3   \
+                       */
+#define HAL_NMOTOR 4u /**< powered motors: drive1, steer1, drive2, steer2 */
+
+/** One snapshot of the six counters and the index latches. */
+struct hal_encoder_sample {
+    uint16_t counts[HAL_NJOINT];
+    uint8_t index_flags;               /**< bit k: index of joint k seen since the last sample */
+    uint16_t index_counts[HAL_NJOINT]; /**< counter latched at that index */
+};
+
+/** Board condition bits (hal_board_faults()). */
+#define HAL_BOARD_CLOCK_HSI    (1u << 0) /**< the crystal did not start: running on HSI */
+#define HAL_BOARD_CLOCK_NO_PLL (1u << 1) /**< the PLL did not lock: 16 MHz */
+#define HAL_BOARD_TICK_RATE    (1u << 2) /**< the asked control rate is not possible */
+
+/** Reset cause bits (hal_reset_cause()). */
+#define HAL_RESET_POWER    (1u << 0)
+#define HAL_RESET_PIN      (1u << 1)
+#define HAL_RESET_SOFTWARE (1u << 2) /**< includes the reset after a recorded fault */
+#define HAL_RESET_WATCHDOG (1u << 3)
+#define HAL_RESET_OTHER    (1u << 4)
+
+/**
+ * Clocks, pins, timers, link and e-stop input; motor drivers disabled, PWM
+ * at zero, no interrupt yet. Context: init.
+ */
+void hal_init(void);
+
+/**
+ * Start the control tick at @p rate_hz (1000..10000, a divisor of 1 MHz):
+ * app_control_tick() runs in its interrupt from then on.
+ * @return false (no tick, HAL_BOARD_TICK_RATE set) for an impossible rate. Context: init.
+ */
+bool hal_tick_start(uint32_t rate_hz);
+
+/**
+ * True when the tick that is running now was late: the next period had
+ * already begun when it finished (a missed tick). Context: tick, at its end.
+ */
+bool hal_tick_overrun(void);
+
+/** Snapshot the six counters and take the index latches. Context: tick. */
+void hal_encoders_read(struct hal_encoder_sample *sample);
+
+/**
+ * Set the four signed duties (-1..1; sign = direction) and enable the motor
+ * drivers. Refused (everything off) while the e-stop input is active.
+ * Context: tick.
+ */
+void hal_motors_write(const float duty[HAL_NMOTOR]);
+
+/** Zero duty and drivers disabled. Context: any. */
+void hal_motors_off(void);
+
+/**
+ * Motors off from a fault handler: registers only, no state, no locks.
+ * Context: fault handlers, any priority.
+ */
+void hal_motors_emergency_off(void);
+
+/** True while the e-stop input asks for the drivers off. Context: any. */
+bool hal_estop_active(void);
+
+/** Copy up to @p max received link bytes into @p out. Context: main; never blocks. */
+size_t hal_link_read(uint8_t *out, size_t max);
+
+/** Queue @p len bytes on the link, all or nothing. Context: main; never blocks. */
+bool hal_link_write(const uint8_t *data, size_t len);
+
+/** Start the watchdog with at least @p timeout_min_us. Context: init. */
+void hal_watchdog_start(uint32_t timeout_min_us);
+
+/** Reload the watchdog. Context: main. */
+void hal_watchdog_feed(void);
+
+/** Free-running CPU cycle counter (0 where the board has none). Context: any. */
+uint32_t hal_cycles(void);
+
+/** Board identity for PROTO_INFO: 1 = STM32F407 robot board, 2 = QEMU netduinoplus2. */
+uint8_t hal_board_id(void);
+
+/** Core clock, Hz. */
+uint32_t hal_cpu_hz(void);
+
+/** HAL_BOARD_* bits. */
+uint32_t hal_board_faults(void);
+
+/** HAL_RESET_* bits of this boot. */
+uint32_t hal_reset_cause(void);
+
+/** Bytes of the stack never written since reset (painted-stack high-water mark). */
+uint32_t hal_stack_free_bytes(void);
+
+/**
+ * Mask the control tick (and everything less urgent) for a short copy of
+ * data shared with it; returns the previous mask. Context: main.
+ */
+uint32_t hal_lock_tick(void);
+void hal_unlock_tick(uint32_t saved);
+
+/** Sleep until the next interrupt. Context: main. */
+void hal_idle(void);
+
+#endif /* OMNICASTER_HAL_H */

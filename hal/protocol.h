@@ -1,0 +1,188 @@
+/*
+ * The serial link's framing and messages (docs/protocol.md), shared by the
+ * firmware and the host tools. Plain C: no hardware, no allocation.
+ *
+ * A frame on the wire is COBS(version, type, seq, payload..., crc16) + 0x00;
+ * crc16 is CRC-16/CCITT-FALSE over version..payload, little-endian. The
+ * zero byte delimits frames, so a receiver that starts mid-stream or loses
+ * a byte resynchronises at the next zero.
+ */
+#ifndef OMNICASTER_PROTOCOL_H
+#define OMNICASTER_PROTOCOL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#define PROTO_VERSION     1u
+#define PROTO_PAYLOAD_MAX 120u
+/** Decoded bytes around the payload: version, type, seq, crc16. */
+#define PROTO_OVERHEAD 5u
+/** Largest frame on the wire: COBS adds one byte per 254, plus the delimiter. */
+#define PROTO_WIRE_MAX (PROTO_PAYLOAD_MAX + PROTO_OVERHEAD + 2u)
+
+/** Message types; 0x00-0x7F host to board, 0x80-0xFF board to host. */
+enum proto_type {
+    PROTO_HEARTBEAT = 0x01,     /**< empty: the host is alive */
+    PROTO_COMMAND = 0x02,       /**< struct proto_command */
+    PROTO_SET_GAINS = 0x03,     /**< struct proto_gains */
+    PROTO_CLEAR_FAULT = 0x04,   /**< empty */
+    PROTO_SET_TELEMETRY = 0x05, /**< u16 control ticks per telemetry frame, 0 = off */
+    PROTO_GET_INFO = 0x06,      /**< empty: answered by PROTO_INFO (and a pending fault report) */
+    PROTO_ACK = 0x80,           /**< struct proto_ack */
+    PROTO_TELEMETRY = 0x81,     /**< struct proto_telemetry */
+    PROTO_STATUS = 0x82,        /**< struct proto_status, once a second */
+    PROTO_FAULT_REPORT = 0x83,  /**< struct proto_fault_report */
+    PROTO_INFO = 0x84,          /**< struct proto_info */
+};
+
+/** PROTO_ACK results. */
+enum proto_result {
+    PROTO_OK = 0,
+    PROTO_BAD_LENGTH = 1, /**< payload length wrong for the type */
+    PROTO_BAD_VALUE = 2,  /**< a value out of range or not finite: nothing changed */
+    PROTO_REFUSED = 3,    /**< not allowed in the present state: nothing changed */
+    PROTO_UNKNOWN = 4,    /**< unknown message type */
+};
+
+/** One decoded frame. */
+struct proto_frame {
+    uint8_t type;
+    uint8_t seq;
+    uint8_t len;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+};
+
+/** Receive-side counters: every byte that is not part of a good frame is counted. */
+struct proto_rx_stats {
+    uint32_t frames;     /**< good frames */
+    uint32_t crc_errors; /**< decoded, checksum wrong */
+    uint32_t bad_frames; /**< COBS invalid, too short or wrong version */
+    uint32_t overflows;  /**< longer than PROTO_WIRE_MAX before a delimiter */
+};
+
+/** Byte-at-a-time frame receiver. */
+struct proto_parser {
+    uint8_t buf[PROTO_WIRE_MAX];
+    size_t n;
+    bool overflow; /**< discarding until the next delimiter */
+    struct proto_rx_stats stats;
+};
+
+void proto_parser_init(struct proto_parser *p);
+
+/**
+ * Feed one received byte. @return true when it completed a good frame,
+ * now in @p frame. Bad frames are counted in p->stats and dropped.
+ * Context: main loop; constant time per byte apart from the frame's end.
+ */
+bool proto_parser_feed(struct proto_parser *p, uint8_t byte, struct proto_frame *frame);
+
+/**
+ * Encode a frame for the wire into @p out (at least PROTO_WIRE_MAX bytes).
+ * @return bytes written including the delimiter, 0 if @p len > PROTO_PAYLOAD_MAX.
+ */
+size_t proto_encode(uint8_t type, uint8_t seq, const uint8_t *payload, size_t len, uint8_t *out);
+
+/** CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF) of @p len bytes. */
+uint16_t proto_crc16(const uint8_t *data, size_t len);
+
+/* ---- Messages ------------------------------------------------------- */
+
+struct proto_command {
+    uint8_t kind;       /**< enum ctl_command_kind */
+    uint8_t trajectory; /**< enum trajectory_kind */
+    float semi_x_m;
+    float semi_y_m;
+    float period_s;
+    float velocity[3]; /**< body frame: m/s, m/s, rad/s */
+};
+#define PROTO_COMMAND_LEN 26u
+
+struct proto_gains {
+    float kp_1_s2[3];
+    float kv_1_s[3];
+};
+#define PROTO_GAINS_LEN 24u
+
+struct proto_ack {
+    uint8_t type;   /**< the type acknowledged */
+    uint8_t seq;    /**< its seq */
+    uint8_t result; /**< enum proto_result */
+};
+#define PROTO_ACK_LEN 3u
+
+struct proto_telemetry {
+    uint32_t tick;
+    uint8_t mode;
+    uint8_t command_status;
+    uint32_t ctl_status;
+    uint32_t ctl_faults;
+    uint32_t app_faults;
+    float pose_est[3];
+    float pose_des[3];
+    float nu_est[3];
+    float phi_rad[3];
+    float duty[4];
+    float residual_m_s;
+    float limit_scale;
+    uint32_t isr_cycles_last;
+    uint32_t isr_cycles_max;
+    uint32_t isr_cycles_mean;
+};
+#define PROTO_TELEMETRY_LEN 102u
+
+struct proto_status {
+    uint32_t tick;
+    uint32_t rx_frames;
+    uint32_t rx_crc_errors;
+    uint32_t rx_bad_frames;
+    uint32_t rx_overflows;
+    uint32_t rx_rejected; /**< good frames refused: bad length, value, state or type */
+    uint32_t tx_dropped;  /**< frames not sent for lack of room */
+    uint32_t overruns;    /**< control ticks that ran late */
+    uint32_t stack_free_bytes;
+    uint32_t app_faults;
+};
+#define PROTO_STATUS_LEN 40u
+
+struct proto_fault_report {
+    uint32_t boot_count;
+    uint32_t fault_count;
+    uint32_t exception;
+    uint32_t r0, r1, r2, r3, r12, lr, pc, xpsr;
+    uint32_t cfsr, hfsr, mmfar, bfar;
+};
+#define PROTO_FAULT_REPORT_LEN 60u
+
+struct proto_info {
+    uint8_t protocol_version;
+    uint8_t board; /**< 1 = STM32F407 robot board, 2 = QEMU netduinoplus2 */
+    uint32_t control_rate_hz;
+    uint32_t cpu_hz;
+    uint32_t param_hash; /**< FNV-1a of the controller's parameter tables */
+    uint32_t boot_count;
+    uint32_t reset_cause;  /**< HAL_RESET_* */
+    uint32_t board_faults; /**< HAL_BOARD_* */
+};
+#define PROTO_INFO_LEN 26u
+
+/* Pack into @p out (PROTO_PAYLOAD_MAX bytes); each returns the payload length. */
+size_t proto_pack_command(const struct proto_command *m, uint8_t *out);
+size_t proto_pack_gains(const struct proto_gains *m, uint8_t *out);
+size_t proto_pack_ack(const struct proto_ack *m, uint8_t *out);
+size_t proto_pack_telemetry(const struct proto_telemetry *m, uint8_t *out);
+size_t proto_pack_status(const struct proto_status *m, uint8_t *out);
+size_t proto_pack_fault_report(const struct proto_fault_report *m, uint8_t *out);
+size_t proto_pack_info(const struct proto_info *m, uint8_t *out);
+
+/* Unpack a frame's payload; false when its length is not the message's. */
+bool proto_unpack_command(const struct proto_frame *f, struct proto_command *m);
+bool proto_unpack_gains(const struct proto_frame *f, struct proto_gains *m);
+bool proto_unpack_ack(const struct proto_frame *f, struct proto_ack *m);
+bool proto_unpack_telemetry(const struct proto_frame *f, struct proto_telemetry *m);
+bool proto_unpack_status(const struct proto_frame *f, struct proto_status *m);
+bool proto_unpack_fault_report(const struct proto_frame *f, struct proto_fault_report *m);
+bool proto_unpack_info(const struct proto_frame *f, struct proto_info *m);
+
+#endif /* OMNICASTER_PROTOCOL_H */

@@ -1,0 +1,52 @@
+/*
+ * Reset: FPU on before any float code, .data and .bss, stack paint, boot
+ * counter, then the application.
+ */
+#include <stdint.h>
+
+#include "fault_record.h"
+#include "startup.h"
+
+/* Linker script symbols. */
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _stack_bottom;
+
+#define CPACR_REG (*(volatile uint32_t *)0xE000ED88u)
+
+/* Runs with no .data and no .bss yet: touches only registers and locals. */
+__attribute__((used)) static void reset_init(uint32_t sp)
+{
+    CPACR_REG |= 0xFu << 20; /* CP10, CP11 full access */
+    __asm__ volatile("dsb\n\tisb" ::: "memory");
+
+    const uint32_t *src = &_sidata;
+    for (uint32_t *dst = &_sdata; dst < &_edata;) {
+        *dst++ = *src++;
+    }
+    for (uint32_t *dst = &_sbss; dst < &_ebss;) {
+        *dst++ = 0u;
+    }
+    /* Paint from the bottom of the stack up to 64 bytes below the live frame. */
+    for (uint32_t *w = &_stack_bottom; (uint32_t)(uintptr_t)w < sp - 64u; w++) {
+        *w = STARTUP_STACK_PAINT;
+    }
+
+    struct fault_record *r = &fault_record_noinit;
+    if (r->magic != FAULT_RECORD_MAGIC || r->check != fault_record_check(r)) {
+        /* Power-on (or a record that did not survive): start it afresh. */
+        const uint32_t *zero_end = (const uint32_t *)(r + 1);
+        for (uint32_t *w = (uint32_t *)r; w < zero_end; w++) {
+            *w = 0u;
+        }
+        r->magic = FAULT_RECORD_MAGIC;
+    }
+    r->boot_count++;
+    r->check = fault_record_check(r);
+}
+
+__attribute__((naked)) void reset_handler(void)
+{
+    __asm__ volatile("mov r0, sp\n\t"
+                     "bl reset_init\n\t"
+                     "bl app_main\n\t"
+                     "b .\n\t");
+}

@@ -1,0 +1,147 @@
+#include "fake_hal.h"
+
+#include <string.h>
+
+#include "fault_record.h"
+
+struct fake_hal fake_hal;
+struct fault_record fault_record_noinit;
+
+void fake_hal_reset(void)
+{
+    memset(&fake_hal, 0, sizeof(fake_hal));
+    fake_hal.tx_room = FAKE_HAL_LINK_BYTES;
+}
+
+void fake_hal_receive(const uint8_t *data, size_t len)
+{
+    if (fake_hal.rx_len + len <= FAKE_HAL_LINK_BYTES) {
+        memcpy(&fake_hal.rx[fake_hal.rx_len], data, len);
+        fake_hal.rx_len += len;
+    }
+}
+
+void hal_init(void)
+{
+}
+
+bool hal_tick_start(uint32_t rate_hz)
+{
+    return rate_hz >= 1000u && rate_hz <= 10000u;
+}
+
+bool hal_tick_overrun(void)
+{
+    return fake_hal.overrun;
+}
+
+void hal_encoders_read(struct hal_encoder_sample *sample)
+{
+    *sample = fake_hal.sample;
+    fake_hal.sample.index_flags = 0u;
+}
+
+void hal_motors_write(const float duty[HAL_NMOTOR])
+{
+    if (fake_hal.estop) {
+        hal_motors_off();
+        return;
+    }
+    memcpy(fake_hal.duty, duty, sizeof(fake_hal.duty));
+    fake_hal.drivers_enabled = true;
+    fake_hal.motor_writes++;
+}
+
+void hal_motors_off(void)
+{
+    memset(fake_hal.duty, 0, sizeof(fake_hal.duty));
+    fake_hal.drivers_enabled = false;
+    fake_hal.motor_offs++;
+}
+
+void hal_motors_emergency_off(void)
+{
+    hal_motors_off();
+}
+
+bool hal_estop_active(void)
+{
+    return fake_hal.estop;
+}
+
+size_t hal_link_read(uint8_t *out, size_t max)
+{
+    size_t n = fake_hal.rx_len - fake_hal.rx_pos;
+    n = n < max ? n : max;
+    memcpy(out, &fake_hal.rx[fake_hal.rx_pos], n);
+    fake_hal.rx_pos += n;
+    return n;
+}
+
+bool hal_link_write(const uint8_t *data, size_t len)
+{
+    if (fake_hal.tx_len + len > fake_hal.tx_room) {
+        return false;
+    }
+    memcpy(&fake_hal.tx[fake_hal.tx_len], data, len);
+    fake_hal.tx_len += len;
+    return true;
+}
+
+void hal_watchdog_start(uint32_t timeout_min_us)
+{
+    fake_hal.watchdog_timeout_us = timeout_min_us;
+}
+
+void hal_watchdog_feed(void)
+{
+    fake_hal.feeds++;
+}
+
+uint32_t hal_cycles(void)
+{
+    fake_hal.cycles += fake_hal.cycles_per_call;
+    return fake_hal.cycles;
+}
+
+uint8_t hal_board_id(void)
+{
+    return 0u;
+}
+
+uint32_t hal_cpu_hz(void)
+{
+    return 168000000u;
+}
+
+uint32_t hal_board_faults(void)
+{
+    return fake_hal.board_faults;
+}
+
+uint32_t hal_reset_cause(void)
+{
+    return fake_hal.reset_cause;
+}
+
+uint32_t hal_stack_free_bytes(void)
+{
+    return 4096u;
+}
+
+uint32_t hal_lock_tick(void)
+{
+    fake_hal.lock_depth++;
+    fake_hal.locks++;
+    return (uint32_t)fake_hal.lock_depth;
+}
+
+void hal_unlock_tick(uint32_t saved)
+{
+    (void)saved;
+    fake_hal.lock_depth--;
+}
+
+void hal_idle(void)
+{
+}

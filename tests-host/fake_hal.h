@@ -1,0 +1,47 @@
+/*
+ * The host fake of hal.h for the application's tests: every input is a
+ * variable the test sets, every output is recorded.
+ */
+#ifndef OMNICASTER_FAKE_HAL_H
+#define OMNICASTER_FAKE_HAL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "hal.h"
+
+#define FAKE_HAL_LINK_BYTES 65536u
+
+struct fake_hal {
+    struct hal_encoder_sample sample; /**< what hal_encoders_read() returns (flags cleared after) */
+    bool estop;
+    bool overrun;    /**< hal_tick_overrun() */
+    uint32_t cycles; /**< hal_cycles(); advanced by cycles_per_call each call */
+    uint32_t cycles_per_call;
+    float duty[HAL_NMOTOR]; /**< last written */
+    bool drivers_enabled;
+    unsigned motor_writes;
+    unsigned motor_offs;
+    uint8_t rx[FAKE_HAL_LINK_BYTES]; /**< bytes the board will receive */
+    size_t rx_len, rx_pos;
+    uint8_t tx[FAKE_HAL_LINK_BYTES]; /**< bytes the board sent */
+    size_t tx_len;
+    size_t tx_room; /**< refuse writes beyond this many bytes in total */
+    unsigned feeds;
+    uint32_t watchdog_timeout_us;
+    int lock_depth;
+    unsigned locks;
+    uint32_t reset_cause;
+    uint32_t board_faults;
+};
+
+extern struct fake_hal fake_hal;
+
+/** Back to power-on: everything zero, link room unlimited. */
+void fake_hal_reset(void);
+
+/** Append @p len bytes to what the board will receive. */
+void fake_hal_receive(const uint8_t *data, size_t len);
+
+#endif /* OMNICASTER_FAKE_HAL_H */

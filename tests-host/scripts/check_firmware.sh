@@ -1,0 +1,59 @@
+#!/bin/sh
+# The firmware image's checks (issue 4), from the built ELF and the
+# compiler's call-graph and stack-usage files.
+#   check_firmware.sh FWCHECK ELF BAD_ELF OBJDIR
+set -u
+fwcheck=$1
+elf=$2
+bad=$3
+objdir=$4
+fail=0
+
+# Vector table, stack pointer, reset handler, symbols, sizes, interrupts.
+"$fwcheck" "$elf" 65536 49152 || fail=1
+
+# The checker must reject an image with soft double and a heap call.
+out=$("$fwcheck" "$bad" 65536 49152 2>&1)
+if [ $? -ne 1 ] || ! echo "$out" | grep -q "forbidden __aeabi_d" ||
+    ! echo "$out" | grep -q "undefined malloc"; then
+    echo "check_firmware: fwcheck did not reject $bad"
+    fail=1
+else
+    echo "check_firmware: fwcheck rejects $bad (soft double, malloc): ok"
+fi
+
+# Stack: each entry's deepest call path, then the worst nesting of them all.
+ci=$(find "$objdir" -name '*.ci' | sort)
+path_bytes() {
+    line=$(sh tests-host/scripts/stack_path.sh "$1" "$2" $ci) || { echo "$line" >&2; fail=1; }
+    echo "$line" >&2
+    echo "$line" | sed -n 's/.*path_bytes=\([0-9]*\).*/\1/p'
+}
+main=$(path_bytes app_main 1536)
+tick=$(path_bytes tim7_isr 1280)
+link=$(path_bytes usart3_isr 256)
+estop=$(path_bytes exti4_isr 256)
+faultp=$(path_bytes startup_fault 256)
+# Each exception entry stacks 26 words with the FPU context (lazy stacking reserves them).
+frame=104
+total=$((main + frame + link + frame + tick + frame + estop + frame + faultp))
+stack=$(arm-none-eabi-size -A "$elf" | awk '$1 == ".stack" { print $2 }')
+limit=$((stack / 2))
+echo "check_firmware: stack worst_nesting_bytes=$total (main $main + link $link + tick $tick + e-stop $estop + fault $faultp + 4 exception frames of $frame) stack_bytes=$stack limit=$limit"
+if [ "$total" -gt "$limit" ]; then
+    echo "check_firmware: worst-case stack over half the stack"
+    fail=1
+fi
+
+# Every target object built with -Wstack-usage: no function reports dynamic stack.
+dyn=$(cat $(find "$objdir" -name '*.su') | awk -F '\t' '$3 ~ /dynamic/')
+if [ -n "$dyn" ]; then
+    echo "check_firmware: functions with dynamic stack use:"
+    echo "$dyn"
+    fail=1
+else
+    echo "check_firmware: no function with dynamic stack use: ok"
+fi
+
+sh tests-host/scripts/fw_size.sh arm-none-eabi-size "$elf"
+exit $fail

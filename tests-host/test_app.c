@@ -1,0 +1,402 @@
+/*
+ * The firmware application (hal/app.c) on the fake board: commands and
+ * acks, bad frames, limits, e-stop, overrun, the watchdog policy, telemetry
+ * and the fault report of a crashed boot.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "app.h"
+#include "fake_hal.h"
+#include "fault_record.h"
+#include "protocol.h"
+
+static struct app *app;
+static uint8_t host_seq;
+
+static int setup(void **state)
+{
+    (void)state;
+    fake_hal_reset();
+    app = app_instance();
+    assert_true(app_init(app, 1000, 0, 0, 0, NULL));
+    return 0;
+}
+
+static void host_send(uint8_t type, const uint8_t *payload, size_t len)
+{
+    uint8_t wire[PROTO_WIRE_MAX];
+    const size_t n = proto_encode(type, host_seq++, payload, len, wire);
+    assert_true(n > 0);
+    fake_hal_receive(wire, n);
+}
+
+static void send_command(uint8_t kind)
+{
+    struct proto_command c;
+    memset(&c, 0, sizeof(c));
+    c.kind = kind;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    host_send(PROTO_COMMAND, payload, proto_pack_command(&c, payload));
+}
+
+/* Run @p ticks control ticks, each followed by one main-loop pass. */
+static void run(int ticks)
+{
+    for (int i = 0; i < ticks; i++) {
+        app_control_tick(app);
+        app_poll(app);
+    }
+}
+
+/* Every frame the board sent since the last call, with @p type; the last in @p out. */
+static size_t tx_pos;
+static int board_frames(uint8_t type, struct proto_frame *out)
+{
+    static struct proto_parser p;
+    if (tx_pos == 0) {
+        proto_parser_init(&p);
+    }
+    int n = 0;
+    struct proto_frame f;
+    for (; tx_pos < fake_hal.tx_len; tx_pos++) {
+        if (proto_parser_feed(&p, fake_hal.tx[tx_pos], &f) && f.type == type) {
+            n++;
+            if (out != NULL) {
+                *out = f;
+            }
+        }
+    }
+    return n;
+}
+
+/* The result of the last ACK sent for @p type (-1 when there is none). */
+static int last_ack(uint8_t type)
+{
+    static struct proto_parser p;
+    proto_parser_init(&p);
+    int result = -1;
+    struct proto_frame f;
+    for (size_t i = 0; i < fake_hal.tx_len; i++) {
+        struct proto_ack a;
+        if (proto_parser_feed(&p, fake_hal.tx[i], &f) && f.type == PROTO_ACK &&
+            proto_unpack_ack(&f, &a) && a.type == type) {
+            result = a.result;
+        }
+    }
+    return result;
+}
+
+static void boots_idle_with_motors_off_and_sends_telemetry_at_the_default_rate(void **state)
+{
+    (void)state;
+    tx_pos = 0;
+    run(100);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    assert_false(fake_hal.drivers_enabled);
+    assert_int_equal(fake_hal.motor_writes, 0);
+    struct proto_frame f;
+    assert_int_equal(board_frames(PROTO_TELEMETRY, &f), 100 / APP_TELEMETRY_DEFAULT_TICKS);
+    struct proto_telemetry t;
+    assert_true(proto_unpack_telemetry(&f, &t));
+    assert_int_equal(t.tick, 99);
+    assert_int_equal(t.mode, CTL_MODE_IDLE);
+    assert_int_equal(t.app_faults, 0);
+    assert_int_equal(fake_hal.lock_depth, 0); /* every lock released */
+}
+
+static void home_command_is_acked_after_the_tick_takes_it_and_drives_the_motors(void **state)
+{
+    (void)state;
+    send_command(CTL_CMD_HOME);
+    app_poll(app); /* parsed and posted: no ack yet */
+    assert_int_equal(last_ack(PROTO_COMMAND), -1);
+    run(1);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    run(5);
+    assert_true(fake_hal.drivers_enabled);
+    assert_true(fake_hal.motor_writes > 0);
+    /* Refused by the controller (not homed): the ack says so. */
+    send_command(CTL_CMD_TRAJECTORY);
+    run(2);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_BAD_VALUE); /* size 0: out of range */
+}
+
+static void second_command_before_the_tick_is_refused_not_lost(void **state)
+{
+    (void)state;
+    send_command(CTL_CMD_HOME);
+    send_command(CTL_CMD_IDLE);
+    app_poll(app);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_REFUSED);
+    assert_int_equal(app->rx_rejected, 1);
+    run(1);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+}
+
+static void bad_frames_are_counted_and_change_nothing(void **state)
+{
+    (void)state;
+    const struct ctl_gains before = app->config.gains;
+    uint8_t junk[300];
+    for (size_t i = 0; i < sizeof(junk); i++) {
+        junk[i] = (uint8_t)(i * 37u + 1u);
+    }
+    junk[100] = 0;
+    fake_hal_receive(junk, sizeof(junk));
+    /* A good frame with one byte damaged. */
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    const struct proto_gains g = {{1, 1, 1}, {1, 1, 1}};
+    uint8_t wire[PROTO_WIRE_MAX];
+    const size_t n = proto_encode(PROTO_SET_GAINS, 1, payload, proto_pack_gains(&g, payload), wire);
+    wire[5] ^= 0x10;
+    fake_hal_receive(wire, n);
+    host_send(0x55, NULL, 0);               /* unknown type */
+    host_send(PROTO_HEARTBEAT, payload, 3); /* wrong length */
+    host_send(PROTO_COMMAND, payload, 5);   /* wrong length */
+    run(3);
+    assert_true(app->parser.stats.bad_frames + app->parser.stats.crc_errors +
+                    app->parser.stats.overflows >=
+                2);
+    assert_int_equal(last_ack(0x55), PROTO_UNKNOWN);
+    assert_int_equal(last_ack(PROTO_HEARTBEAT), PROTO_BAD_LENGTH);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_BAD_LENGTH);
+    assert_int_equal(app->rx_rejected, 3);
+    assert_memory_equal(&before, &app->config.gains, sizeof(before));
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* The status message reports the counters. */
+    tx_pos = 0;
+    run(1000);
+    struct proto_frame f;
+    assert_true(board_frames(PROTO_STATUS, &f) >= 1);
+    struct proto_status s;
+    assert_true(proto_unpack_status(&f, &s));
+    assert_int_equal(s.rx_rejected, 3);
+    assert_int_equal(s.rx_crc_errors + s.rx_bad_frames + s.rx_overflows,
+                     app->parser.stats.crc_errors + app->parser.stats.bad_frames +
+                         app->parser.stats.overflows);
+}
+
+static void gains_out_of_range_are_rejected_and_valid_ones_applied(void **state)
+{
+    (void)state;
+    const struct ctl_gains before = app->config.gains;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    struct proto_gains g = {{100, 100, 100}, {20, 20, 20}};
+    g.kp_1_s2[1] = 1000.0f;
+    host_send(PROTO_SET_GAINS, payload, proto_pack_gains(&g, payload));
+    run(1);
+    assert_int_equal(last_ack(PROTO_SET_GAINS), PROTO_BAD_VALUE);
+    g.kp_1_s2[1] = NAN;
+    host_send(PROTO_SET_GAINS, payload, proto_pack_gains(&g, payload));
+    run(1);
+    assert_int_equal(last_ack(PROTO_SET_GAINS), PROTO_BAD_VALUE);
+    g.kp_1_s2[1] = 100.0f;
+    g.kv_1_s[2] = -1.0f;
+    host_send(PROTO_SET_GAINS, payload, proto_pack_gains(&g, payload));
+    run(1);
+    assert_int_equal(last_ack(PROTO_SET_GAINS), PROTO_BAD_VALUE);
+    assert_memory_equal(&before, &app->config.gains, sizeof(before));
+    g.kv_1_s[2] = 30.0f;
+    host_send(PROTO_SET_GAINS, payload, proto_pack_gains(&g, payload));
+    run(1);
+    assert_int_equal(last_ack(PROTO_SET_GAINS), PROTO_OK);
+    assert_float_equal(app->config.gains.kv_1_s[2], 30.0f, 0.0f);
+    assert_true(fake_hal.locks > 0);
+    assert_int_equal(fake_hal.lock_depth, 0);
+}
+
+static void telemetry_rate_is_configurable_within_limits(void **state)
+{
+    (void)state;
+    uint8_t payload[2] = {5, 0};
+    host_send(PROTO_SET_TELEMETRY, payload, 2);
+    run(1);
+    assert_int_equal(last_ack(PROTO_SET_TELEMETRY), PROTO_OK);
+    tx_pos = fake_hal.tx_len;
+    run(50);
+    assert_int_equal(board_frames(PROTO_TELEMETRY, NULL), 10);
+    payload[0] = 0x20;
+    payload[1] = 0x4E; /* 20000 ticks: beyond the limit */
+    host_send(PROTO_SET_TELEMETRY, payload, 2);
+    run(1);
+    assert_int_equal(last_ack(PROTO_SET_TELEMETRY), PROTO_BAD_VALUE);
+    payload[0] = 0;
+    payload[1] = 0;
+    host_send(PROTO_SET_TELEMETRY, payload, 2);
+    run(1);
+    tx_pos = fake_hal.tx_len;
+    run(100);
+    assert_int_equal(board_frames(PROTO_TELEMETRY, NULL), 0);
+}
+
+static void estop_cuts_the_motors_latches_and_clears_only_when_released(void **state)
+{
+    (void)state;
+    send_command(CTL_CMD_HOME);
+    run(5);
+    assert_true(fake_hal.drivers_enabled);
+    fake_hal.estop = true;
+    run(1);
+    assert_false(fake_hal.drivers_enabled);
+    assert_true((app->faults & APP_FAULT_ESTOP) != 0u);
+    run(1);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE); /* the controller was told */
+    /* Motion is refused, clearing is refused while the input is active. */
+    send_command(CTL_CMD_HOME);
+    run(2);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_REFUSED);
+    host_send(PROTO_CLEAR_FAULT, NULL, 0);
+    run(2);
+    assert_int_equal(last_ack(PROTO_CLEAR_FAULT), PROTO_REFUSED);
+    fake_hal.estop = false;
+    run(10);
+    assert_true((app->faults & APP_FAULT_ESTOP) != 0u); /* released, still latched */
+    assert_false(fake_hal.drivers_enabled);
+    host_send(PROTO_CLEAR_FAULT, NULL, 0);
+    run(2);
+    assert_int_equal(last_ack(PROTO_CLEAR_FAULT), PROTO_OK);
+    assert_int_equal(app->faults, 0u);
+    send_command(CTL_CMD_HOME);
+    run(3);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_OK);
+    assert_true(fake_hal.drivers_enabled);
+}
+
+static void overrun_is_a_fault_with_the_motors_off(void **state)
+{
+    (void)state;
+    send_command(CTL_CMD_HOME);
+    run(5);
+    assert_true(fake_hal.drivers_enabled);
+    fake_hal.overrun = true;
+    run(1);
+    fake_hal.overrun = false;
+    assert_false(fake_hal.drivers_enabled);
+    assert_true((app->faults & APP_FAULT_OVERRUN) != 0u);
+    assert_int_equal(app->overruns, 1);
+    run(20);
+    assert_false(fake_hal.drivers_enabled);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+}
+
+static void watchdog_is_fed_only_when_the_tick_has_run(void **state)
+{
+    (void)state;
+    for (int i = 0; i < 10; i++) {
+        app_poll(app); /* a main loop without ticks: a stalled control interrupt */
+    }
+    assert_int_equal(fake_hal.feeds, 0);
+    app_control_tick(app);
+    app_poll(app);
+    app_poll(app);
+    assert_int_equal(fake_hal.feeds, 1);
+    run(10);
+    assert_int_equal(fake_hal.feeds, 11);
+}
+
+static void cycle_statistics_come_from_the_cycle_counter(void **state)
+{
+    (void)state;
+    fake_hal.cycles_per_call = 500; /* one call at the start, one at the end */
+    run(APP_CYCLE_WINDOW);
+    assert_int_equal(app->cycles_last, 500);
+    assert_int_equal(app->cycles_max, 500);
+    assert_int_equal(app->cycles_mean, 500);
+}
+
+static void a_crashed_boot_is_reported_and_blocks_motion_until_cleared(void **state)
+{
+    (void)state;
+    const struct proto_fault_report crash = {
+        7,           1,           3,           1,           2,           3, 4, 5,
+        0x08001235u, 0x08001234u, 0x21000000u, 0x00020000u, 0x40000000u, 0, 0};
+    fake_hal_reset();
+    assert_true(app_init(app, 1000, 0, HAL_RESET_SOFTWARE, HAL_BOARD_CLOCK_HSI, &crash));
+    tx_pos = 0;
+    run(1);
+    struct proto_frame f;
+    assert_int_equal(board_frames(PROTO_FAULT_REPORT, &f), 1);
+    struct proto_fault_report r;
+    assert_true(proto_unpack_fault_report(&f, &r));
+    assert_memory_equal(&r, &crash, sizeof(r));
+    assert_true((app->faults & APP_FAULT_PREV_CRASH) != 0u);
+    assert_true((app->faults & APP_FAULT_CLOCK) != 0u);
+    send_command(CTL_CMD_HOME);
+    run(2);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_REFUSED);
+    /* Asked again, it is sent again. */
+    host_send(PROTO_GET_INFO, NULL, 0);
+    run(1);
+    assert_int_equal(board_frames(PROTO_FAULT_REPORT, NULL), 1);
+    host_send(PROTO_CLEAR_FAULT, NULL, 0);
+    run(2);
+    assert_int_equal(last_ack(PROTO_CLEAR_FAULT), PROTO_OK);
+    assert_int_equal(app->faults, APP_FAULT_CLOCK); /* the clock warning stays */
+    send_command(CTL_CMD_HOME);
+    run(2);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_OK);
+}
+
+static void a_full_transmit_ring_drops_whole_frames_and_counts_them(void **state)
+{
+    (void)state;
+    fake_hal.tx_room = 200; /* about one telemetry frame */
+    run(200);
+    assert_true(app->tx_dropped > 0);
+    /* What was sent is whole frames only. */
+    struct proto_parser p;
+    proto_parser_init(&p);
+    struct proto_frame f;
+    for (size_t i = 0; i < fake_hal.tx_len; i++) {
+        (void)proto_parser_feed(&p, fake_hal.tx[i], &f);
+    }
+    assert_int_equal(p.stats.bad_frames + p.stats.crc_errors + p.stats.overflows, 0);
+    assert_true(p.stats.frames >= 1);
+}
+
+static void info_reports_rate_board_and_parameter_hash(void **state)
+{
+    (void)state;
+    host_send(PROTO_GET_INFO, NULL, 0);
+    tx_pos = 0;
+    run(1);
+    struct proto_frame f;
+    assert_int_equal(board_frames(PROTO_INFO, &f), 1);
+    struct proto_info info;
+    assert_true(proto_unpack_info(&f, &info));
+    assert_int_equal(info.protocol_version, PROTO_VERSION);
+    assert_int_equal(info.control_rate_hz, 1000);
+    assert_int_equal(info.param_hash, app->param_hash);
+    assert_true(info.param_hash != 0u);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(boots_idle_with_motors_off_and_sends_telemetry_at_the_default_rate,
+                               setup),
+        cmocka_unit_test_setup(home_command_is_acked_after_the_tick_takes_it_and_drives_the_motors,
+                               setup),
+        cmocka_unit_test_setup(second_command_before_the_tick_is_refused_not_lost, setup),
+        cmocka_unit_test_setup(bad_frames_are_counted_and_change_nothing, setup),
+        cmocka_unit_test_setup(gains_out_of_range_are_rejected_and_valid_ones_applied, setup),
+        cmocka_unit_test_setup(telemetry_rate_is_configurable_within_limits, setup),
+        cmocka_unit_test_setup(estop_cuts_the_motors_latches_and_clears_only_when_released, setup),
+        cmocka_unit_test_setup(overrun_is_a_fault_with_the_motors_off, setup),
+        cmocka_unit_test_setup(watchdog_is_fed_only_when_the_tick_has_run, setup),
+        cmocka_unit_test_setup(cycle_statistics_come_from_the_cycle_counter, setup),
+        cmocka_unit_test_setup(a_crashed_boot_is_reported_and_blocks_motion_until_cleared, setup),
+        cmocka_unit_test_setup(a_full_transmit_ring_drops_whole_frames_and_counts_them, setup),
+        cmocka_unit_test_setup(info_reports_rate_board_and_parameter_hash, setup),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
