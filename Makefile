@@ -41,14 +41,14 @@ DEPFLAGS := -MMD -MP
 LIB_DIRS := dynamics control
 LIB_SRC  := $(foreach d,$(LIB_DIRS),$(wildcard $(d)/*.c))
 INCLUDES := $(addprefix -I,$(LIB_DIRS)) -Ihal -Itests-host -Itests-host/oracle -Itests-host/plant \
-            -Itests-host/cli
+            -Itests-host/cli -Itests-host/mujoco
 # Host programs use POSIX (clock_gettime, fmemopen) and M_PI.
 HOST_DEFS := -D_DEFAULT_SOURCE
 
 HOST_CFLAGS := $(WARNINGS) $(FPFLAGS) $(DEPFLAGS) -O2 -g $(INCLUDES) $(HOST_DEFS)
 TEST_CFLAGS := $(WARNINGS) $(FPFLAGS) $(DEPFLAGS) -O1 -g -fno-omit-frame-pointer \
                -fsanitize=address,undefined -fno-sanitize-recover=undefined $(INCLUDES) $(HOST_DEFS)
-TEST_LDLIBS := -lcmocka -lm
+TEST_LDLIBS := -lcmocka -lmujoco -lm
 
 TARGET_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 FW_INCLUDES   := -Ihal -Idrivers -Istartup
@@ -64,6 +64,8 @@ CLI_SRC    := $(wildcard tests-host/cli/*.c)
 CLI_MAIN   := tests-host/cli/main.c
 CLI_LIB    := $(filter-out $(CLI_MAIN),$(CLI_SRC))
 TESTUTIL   := tests-host/testutil.c
+# The second plant on MuJoCo (docs/mujoco.md); host programs link libmujoco.
+MUJOCO_SRC := $(wildcard tests-host/mujoco/*.c)
 
 # One host test executable per module: tests-host/test_<module>.c.
 TEST_SRC  := $(wildcard tests-host/test_*.c)
@@ -93,17 +95,17 @@ all: host
 
 host: $(OMNICASTER)
 
-$(OMNICASTER): $(call host_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(CLI_SRC))
+$(OMNICASTER): $(call host_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(MUJOCO_SRC) $(CLI_SRC))
 	@echo "  LD      $@"
-	$(Q)$(HOST_CC) $(HOST_CFLAGS) -o $@ $^ -lm
+	$(Q)$(HOST_CC) $(HOST_CFLAGS) -o $@ $^ -lmujoco -lm
 
-$(OMNICASTER_TEST): $(call test_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(CLI_SRC))
+$(OMNICASTER_TEST): $(call test_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(MUJOCO_SRC) $(CLI_SRC))
 	@echo "  LD      $@"
-	$(Q)$(HOST_CC) $(TEST_CFLAGS) -o $@ $^ -lm
+	$(Q)$(HOST_CC) $(TEST_CFLAGS) -o $@ $^ -lmujoco -lm
 
 # Every test links the real libraries; fakes live beside the test.
 $(TESTDIR)/test_%: $(TESTDIR)/obj/tests-host/test_%.o \
-		$(call test_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(CLI_LIB) $(TESTUTIL))
+		$(call test_obj,$(LIB_SRC) $(PROTO_SRC) $(ORACLE_SRC) $(MUJOCO_SRC) $(CLI_LIB) $(TESTUTIL))
 	@echo "  LD      $@"
 	$(Q)$(HOST_CC) $(TEST_CFLAGS) -o $@ $^ $(TEST_LDLIBS)
 
@@ -185,6 +187,7 @@ test: deps-check
 		"script:sh tests-host/scripts/check_target_objects.sh $(TARGET_NM) $(TARGET_LIB_OBJ)" \
 		"script:sh tests-host/scripts/check_cli.sh $(OMNICASTER_TEST)" \
 		"script:sh tests-host/scripts/check_sim.sh $(OMNICASTER)" \
+		"script:sh tests-host/scripts/check_mujoco.sh $(OMNICASTER)" \
 		"script:sh tests-host/scripts/check_firmware.sh $(FWCHECK) $(FW_F407).elf $(FW_BAD) $(TGTDIR)/obj" \
 		"script:sh tests-host/scripts/check_format.sh"
 

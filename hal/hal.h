@@ -15,8 +15,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define HAL_NJOINT 6u /**< encoders, motor order: drive1, steer1, drive2, steer2, drive3, steer3   \
-                       */
+/** Encoders, in motor order: drive1, steer1, drive2, steer2, drive3, steer3. */
+#define HAL_NJOINT 6u
 #define HAL_NMOTOR 4u /**< powered motors: drive1, steer1, drive2, steer2 */
 
 /** One snapshot of the six counters and the index latches. */

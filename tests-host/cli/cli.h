@@ -38,6 +38,7 @@ bool cli_parse_number(const char *text, float *value);
 /** Subcommands: argc/argv after the subcommand name. Return a cli_exit code. */
 int cmd_dynamics(int argc, char **argv);
 int cmd_impulse(int argc, char **argv);
+int cmd_collide(int argc, char **argv);
 int cmd_bench(int argc, char **argv);
 int cmd_sim(int argc, char **argv);
 

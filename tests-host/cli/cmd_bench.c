@@ -2,7 +2,9 @@
  * omnicaster bench: time one evaluation of IK + I_uu + h + distribution by the
  * closed form (float, as in the firmware) and by the oracle's route to the same
  * numbers (double: mass matrix, constraint basis S, S^T M S, S^T (M S_dot nu + c),
- * minimum-norm torques from S's rows), in the same run on the same states.
+ * minimum-norm torques from S's rows), in the same run on the same states; and
+ * MuJoCo's cheapest route to the same I_uu (kinematics, composite inertia,
+ * mj_fullM, the rolling basis from its contact Jacobians, S^T M S).
  */
 #include <stdio.h>
 #include <string.h>
@@ -12,6 +14,7 @@
 #include "distribution.h"
 #include "dynamics.h"
 #include "kinematics.h"
+#include "mjplant.h"
 #include "oracle.h"
 #include "oracle_bridge.h"
 #include "rng.h"
@@ -150,9 +153,37 @@ int cmd_bench(int argc, char **argv)
     } while (elapsed < (double)seconds);
     const double oracle_ns = 1e9 * elapsed / (double)oracle_iters;
 
-    printf("bench: states=%d closed_form_evals=%ld oracle_evals=%ld checksum=%.6g\n", NSTATE,
-           closed_iters, oracle_iters, (double)sink);
-    printf("bench: closed_form_ns=%.1f oracle_ns=%.1f ratio=%.1f\n", closed_ns, oracle_ns,
-           oracle_ns / closed_ns);
+    struct plant_params plant_params;
+    oracle_bridge_plant(&params, &plant_params);
+    struct mjxml_options mj_options;
+    mjxml_options_default(&mj_options);
+    static struct mjplant mj;
+    char err[256] = "";
+    if (mjplant_init(&mj, &plant_params, &mj_options, NULL, NULL, NULL, err, sizeof(err)) != 0) {
+        cli_error("bench: %s", err);
+        return CLI_BAD_INPUT;
+    }
+    long mujoco_iters = 0;
+    const double t2 = now_s();
+    do {
+        for (int k = 0; k < 64; k++) {
+            double q[ORACLE_NQ], i_uu[3][3];
+            oracle_bridge_q(states[(mujoco_iters + k) % NSTATE].phi, q);
+            if (mjplant_operational_inertia(&mj, q, i_uu) == 0) {
+                sink = sink + i_uu[0][1];
+            }
+        }
+        mujoco_iters += 64;
+        elapsed = now_s() - t2;
+    } while (elapsed < (double)seconds);
+    mjplant_free(&mj);
+    const double mujoco_ns = 1e9 * elapsed / (double)mujoco_iters;
+
+    printf("bench: states=%d closed_form_evals=%ld oracle_evals=%ld mujoco_evals=%ld "
+           "checksum=%.6g\n",
+           NSTATE, closed_iters, oracle_iters, mujoco_iters, (double)sink);
+    printf("bench: closed_form_ns=%.1f oracle_ns=%.1f ratio=%.1f mujoco_ns=%.1f "
+           "mujoco_ratio=%.1f\n",
+           closed_ns, oracle_ns, oracle_ns / closed_ns, mujoco_ns, mujoco_ns / closed_ns);
     return CLI_OK;
 }

@@ -2,14 +2,34 @@
  * omnicaster sim --trajectory circle|ellipse [--duration S] [--rate HZ]
  *                [--model full|platform] [--params FILE] [--out FILE.csv]
  *                [--mass-scale F] [--period S] [--stop-at S] [--home yes|no]
- *                [--initial-phi D1,D2,D3] [--velocity VX,VY,W]
- * The controller against the simulated robot from rest (steering homed).
+ *                [--initial-phi D1,D2,D3] [--velocity VX,VY,W] [--plant exact|mujoco]
+ *                [--mujoco-step S] [--wheel-slip S[,WHEEL[,MU]]]
+ * The controller against the simulated robot from rest (steering homed):
+ * the exact plant or the MuJoCo plant (docs/mujoco.md).
  */
 #include <stdio.h>
 #include <string.h>
 
 #include "cli.h"
 #include "sim.h"
+
+/* "S[,WHEEL[,MU]]": wheel 1..3 (default 1), friction (default 0.05). */
+static bool parse_wheel_slip(const char *text, struct sim_options *opt)
+{
+    float v[3] = {0.0f, 1.0f, 0.05f};
+    int n = 1;
+    for (const char *c = text; *c != '\0'; c++) {
+        n += *c == ',';
+    }
+    if (n > 3 || !cli_parse_list(text, v, n) || !(v[0] > 0.0f && v[0] <= 3600.0f) ||
+        (v[1] != 1.0f && v[1] != 2.0f && v[1] != 3.0f) || !(v[2] > 0.0f && v[2] <= 1.0f)) {
+        return false;
+    }
+    opt->wheel_slip_at_s = v[0];
+    opt->wheel_slip_wheel = (int)v[1] - 1;
+    opt->wheel_slip_friction = v[2];
+    return true;
+}
 
 int cmd_sim(int argc, char **argv)
 {
@@ -89,6 +109,26 @@ int cmd_sim(int argc, char **argv)
                 cli_error("sim: --model takes full or platform, not '%.32s'", v);
                 return CLI_BAD_INPUT;
             }
+        } else if (strcmp(o, "--plant") == 0) {
+            if (!simplant_parse_kind(v, &opt.plant_kind)) {
+                cli_error("sim: --plant takes exact or mujoco, not '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+        } else if (strcmp(o, "--mujoco-step") == 0) {
+            float step = 0.0f;
+            if (!cli_parse_number(v, &step) || step < 1e-5f || step > 1e-3f) {
+                cli_error("sim: --mujoco-step takes 1e-5 to 1e-3 s: '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+            opt.mujoco_timestep_s = (double)step;
+        } else if (strcmp(o, "--wheel-slip") == 0) {
+            if (!parse_wheel_slip(v, &opt)) {
+                cli_error(
+                    "sim: --wheel-slip takes S[,WHEEL[,MU]] (time in (0, 3600] s, wheel 1..3, "
+                    "friction in (0, 1]): '%.64s'",
+                    v);
+                return CLI_BAD_INPUT;
+            }
         } else if (strcmp(o, "--params") == 0) {
             params_path = v;
         } else if (strcmp(o, "--out") == 0) {
@@ -102,7 +142,8 @@ int cmd_sim(int argc, char **argv)
             cli_error("sim: unknown option '%.64s' (usage: omnicaster sim --trajectory "
                       "circle|ellipse [--duration S] [--rate HZ] [--model full|platform] "
                       "[--params FILE] [--out FILE.csv] [--mass-scale F] [--period S] [--stop-at "
-                      "S] [--home yes|no])",
+                      "S] [--home yes|no] [--plant exact|mujoco] [--mujoco-step S] [--wheel-slip "
+                      "S[,WHEEL[,MU]]])",
                       o);
             return CLI_BAD_INPUT;
         }
@@ -117,6 +158,10 @@ int cmd_sim(int argc, char **argv)
             cli_error("%s", err);
             return CLI_BAD_INPUT;
         }
+    }
+    if (opt.wheel_slip_at_s > 0.0f && opt.plant_kind != SIMPLANT_MUJOCO) {
+        cli_error("sim: --wheel-slip needs --plant mujoco (the exact plant cannot slip)");
+        return CLI_BAD_INPUT;
     }
     opt.controller = opt.plant;
     sim_scale_inertia(&opt.controller, mass_scale);
@@ -138,17 +183,23 @@ int cmd_sim(int argc, char **argv)
         return CLI_BAD_INPUT;
     }
     if (rc != 0) {
-        cli_error("sim: the controller's parameters do not check");
+        if (res.plant_error[0] != '\0') {
+            cli_error("sim: %s", res.plant_error);
+        } else {
+            cli_error("sim: the controller's parameters do not check");
+        }
         return CLI_BAD_INPUT;
     }
     printf("sim: rate_hz=%g mass_scale=%g saturated_steps=%ld max_residual_m_s=%.3g "
            "max_heading_mrad=%.3f final_pos_mm=%.4f final_speed_m_s=%.2g "
            "final_steer_rate_rad_s=%.2g final_mode=%d homing_s=%.3f homing_phi_err_rad=%.2g "
-           "final_vx=%.5f final_vy=%.5f final_w=%.5f\n",
+           "final_vx=%.5f final_vy=%.5f final_w=%.5f plant=%s rms_slip_m_s=%.3g "
+           "max_slip_m_s=%.3g rms_residual_m_s=%.3g\n",
            (double)opt.rate_hz, (double)mass_scale, res.saturated_steps, res.max_residual_m_s,
            res.max_heading_mrad, res.final_pos_mm, res.final_speed_m_s, res.final_steer_rate_rad_s,
            res.final_mode, res.homing_s, res.homing_phi_err_rad, res.final_nu[0], res.final_nu[1],
-           res.final_nu[2]);
+           res.final_nu[2], simplant_kind_name(opt.plant_kind), res.rms_slip_m_s, res.max_slip_m_s,
+           res.rms_residual_m_s);
     printf("result: trajectory=%s model=%s rms_pos_mm=%.4f max_pos_mm=%.4f "
            "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s\n",
            opt.velocity_mode                     ? "velocity"

@@ -13,6 +13,7 @@ static const struct {
 } commands[] = {
     {"dynamics", cmd_dynamics, "I_uu, h, T, joint rates and torques for CSV states on stdin"},
     {"impulse", cmd_impulse, "collision impulse over 360 normal directions"},
+    {"collide", cmd_collide, "the MuJoCo robot into a wall against the impulse model"},
     {"bench", cmd_bench, "closed form against the oracle, ns per evaluation"},
     {"sim", cmd_sim, "the controller against the simulated robot"},
 };

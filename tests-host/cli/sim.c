@@ -6,6 +6,7 @@
 #include "ctl.h"
 #include "oracle_bridge.h"
 #include "plant.h"
+#include "simplant.h"
 
 #define DEG90_RAD 1.5707963267948966
 
@@ -19,6 +20,9 @@ void sim_options_default(struct sim_options *options)
     params_file_defaults(&options->plant);
     params_file_defaults(&options->controller);
     options->plant_substep_s = 1e-4;
+    options->plant_kind = SIMPLANT_EXACT;
+    options->mujoco_timestep_s = 5e-4;
+    options->wheel_slip_friction = 0.05f;
     options->csv = NULL;
 }
 
@@ -73,12 +77,16 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         q0[5] = 5.2;
     }
     const uint16_t initial_counts[6] = {12345, 40000, 65000, 3, 30000, 50000};
-    static struct plant plant;
-    if (plant_init(&plant, &plant_params, q0, NULL, initial_counts) != 0) {
+    static struct simplant plant;
+    struct mjxml_options mj_options;
+    mjxml_options_default(&mj_options);
+    mj_options.timestep_s = options->mujoco_timestep_s;
+    if (simplant_init(&plant, options->plant_kind, &plant_params, &mj_options, q0, initial_counts,
+                      result->plant_error, sizeof(result->plant_error)) != 0) {
         return -1;
     }
     struct plant_sample sample;
-    plant_sample(&plant, &sample);
+    simplant_sample(&plant, &sample);
     struct ctl ctl;
     const float pose0[3] = {0.0f, 0.0f, 0.0f};
     const float phi0[3] = {(float)q0[3], (float)q0[4], (float)q0[5]};
@@ -121,9 +129,16 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     if (options->csv != NULL) {
         csv_header(options->csv);
     }
-    double sum_pos2 = 0.0, sum_head2 = 0.0;
+    double sum_pos2 = 0.0, sum_head2 = 0.0, sum_slip2 = 0.0, sum_res2 = 0.0;
+    bool slip_injected = false;
     for (long k = 0; k < steps + homing_steps; k++) {
-        plant_sample(&plant, &sample);
+        if (options->wheel_slip_at_s > 0.0f && !slip_injected &&
+            (double)k * (double)dt >= (double)options->wheel_slip_at_s) {
+            simplant_set_wheel_friction(&plant, options->wheel_slip_wheel,
+                                        (double)options->wheel_slip_friction);
+            slip_injected = true;
+        }
+        simplant_sample(&plant, &sample);
         memcpy(in.counts, sample.counts, sizeof(in.counts));
         memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
         in.index_flags = (uint8_t)(sample.index_flags & 0x3fu);
@@ -136,20 +151,19 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         ctl_step(&ctl, &in, dt, &out);
         result->final_mode = out.mode;
 
-        double x, y, beta;
-        plant_pose(&plant, &x, &y, &beta);
+        double q_now[ORACLE_NQ];
+        simplant_state(&plant, q_now, NULL);
+        const double x = q_now[0], y = q_now[1], beta = q_now[2];
         const struct ctl_telemetry *tm = &out.telemetry;
         double pos_mm = 0.0; /* before homing ends: no reference to compare with */
         if (!tracking) {
             homing_steps++;
             if (out.mode == CTL_MODE_HOLD) {
                 /* Homed: record the angles' errors and the frame, then start the lap. */
-                double q[ORACLE_NQ], nu[3];
-                plant_state(&plant, q, nu);
                 for (int i = 0; i < 3; i++) {
                     result->homing_phi_err_rad =
                         fmax(result->homing_phi_err_rad,
-                             fabs(remainder((double)tm->phi_rad[i] - q[3 + i], 2.0 * M_PI)));
+                             fabs(remainder((double)tm->phi_rad[i] - q_now[3 + i], 2.0 * M_PI)));
                 }
                 result->homing_s = (double)homing_steps * (double)dt;
                 align_plant[0] = x;
@@ -181,6 +195,10 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
             result->max_pos_mm = fmax(result->max_pos_mm, pos_mm);
             result->final_pos_mm = pos_mm;
             result->max_heading_mrad = fmax(result->max_heading_mrad, 1e3 * fabs(eh));
+            const double slip = simplant_slip_m_s(&plant);
+            sum_slip2 += slip * slip;
+            sum_res2 += (double)tm->residual_m_s * (double)tm->residual_m_s;
+            result->max_slip_m_s = fmax(result->max_slip_m_s, slip);
         }
         result->max_residual_m_s = fmax(result->max_residual_m_s, (double)tm->residual_m_s);
         double duty6[6] = {0, 0, 0, 0, 0, 0};
@@ -204,7 +222,7 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
                     duty6[0], duty6[1], duty6[2], duty6[3], (double)tm->residual_m_s, pos_mm,
                     (unsigned)out.mode);
         }
-        if (plant_step(&plant, duty6, (double)dt) != 0) {
+        if (simplant_step(&plant, duty6, (double)dt) != 0) {
             result->plant_failed = true;
             result->steps = k + 1;
             break;
@@ -212,8 +230,9 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         result->steps = k + 1;
     }
     double q[ORACLE_NQ], nu[3], angle[6], rate[6];
-    plant_state(&plant, q, nu);
-    plant_joints(&plant, angle, rate);
+    simplant_state(&plant, q, nu);
+    simplant_joints(&plant, angle, rate);
+    simplant_free(&plant);
     result->final_speed_m_s = sqrt(nu[0] * nu[0] + nu[1] * nu[1]);
     for (int a = 0; a < 3; a++) {
         result->final_nu[a] = nu[a];
@@ -223,6 +242,8 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     if (tracked > 0) {
         result->rms_pos_mm = sqrt(sum_pos2 / (double)tracked);
         result->rms_heading_mrad = sqrt(sum_head2 / (double)tracked);
+        result->rms_slip_m_s = sqrt(sum_slip2 / (double)tracked);
+        result->rms_residual_m_s = sqrt(sum_res2 / (double)tracked);
     }
     return 0;
 }

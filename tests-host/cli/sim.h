@@ -10,6 +10,7 @@
 #include <stdio.h>
 
 #include "params_file.h"
+#include "simplant.h"
 #include "trajectory.h"
 
 struct sim_options {
@@ -27,6 +28,11 @@ struct sim_options {
     struct params_set plant;        /**< the robot that is simulated */
     struct params_set controller;   /**< the robot the controller believes in */
     double plant_substep_s;         /**< RK4 substep, at most 1e-4 */
+    enum simplant_kind plant_kind;  /**< exact (default) or MuJoCo */
+    double mujoco_timestep_s;       /**< MuJoCo's step, at most 1e-3; default 5e-4 */
+    float wheel_slip_at_s;          /**< > 0: at this time wheel_slip_wheel loses grip (MuJoCo) */
+    int wheel_slip_wheel;           /**< 0..2 */
+    float wheel_slip_friction;      /**< its friction coefficient from then on */
     FILE *csv;                      /**< per-tick log, or NULL */
 };
 
@@ -45,13 +51,19 @@ struct sim_result {
     double max_residual_m_s;
     long steps;
     long saturated_steps;
-    bool plant_failed; /**< the plant could not integrate (non-finite state) */
+    bool plant_failed;                 /**< the plant could not integrate (non-finite state) */
+    double rms_slip_m_s, max_slip_m_s; /**< the plant's true slip (0 on the exact plant) */
+    double rms_residual_m_s;           /**< the estimator's least-squares residual */
+    char plant_error[160];             /**< why the plant did not start, if it did not */
 };
 
 /** Defaults: paper circle, 1 kHz, full model, SPEC robot for both sides. */
 void sim_options_default(struct sim_options *options);
 
-/** Run the closed loop. @return 0, or -1 if the controller's config does not check. */
+/**
+ * Run the closed loop. @return 0, or -1 if the controller's config does not
+ * check or the plant does not start (then result->plant_error says why).
+ */
 int sim_run(const struct sim_options *options, struct sim_result *result);
 
 /** Multiply every mass and inertia of @p set by @p factor (controller mismatch studies). */

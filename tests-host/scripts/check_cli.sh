@@ -72,7 +72,7 @@ fi
 
 checks=$((checks + 1))
 last=$("$bin" bench --seconds 0.02 | tail -n 1)
-if ! echo "$last" | grep -Eq '^bench: closed_form_ns=[0-9.]+ oracle_ns=[0-9.]+ ratio=[0-9.]+$'; then
+if ! echo "$last" | grep -Eq '^bench: closed_form_ns=[0-9.]+ oracle_ns=[0-9.]+ ratio=[0-9.]+ mujoco_ns=[0-9.]+ mujoco_ratio=[0-9.]+$'; then
     fail "bench last line: $last"
 fi
 

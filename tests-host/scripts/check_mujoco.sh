@@ -1,0 +1,100 @@
+#!/bin/sh
+# The MuJoCo plant (issue 8): closed loop on it, the collision check against
+# the impulse model, bad input. The figures in README.md and docs/mujoco.md
+# come from these runs.
+# Argument: the omnicaster binary (the optimized one).
+set -u
+bin=$1
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+
+# run NAME COMMAND ARGS...: in the background, output in $tmp/NAME
+run() {
+    name=$1
+    shift
+    "$bin" "$@" >"$tmp/$name" 2>&1 &
+}
+
+# field NAME KEY: the value of KEY= in NAME's output
+field() {
+    tr ' ' '\n' <"$tmp/$1" | sed -n "s/^$2=//p" | tail -n 1
+}
+
+# check NAME AWK-CONDITION: over v (the value of KEY), with KEY the third argument
+check() {
+    name=$1
+    key=$2
+    cond=$3
+    v=$(field "$name" "$key")
+    if [ -n "$v" ] && awk -v v="$v" "BEGIN { exit !($cond) }"; then
+        echo "ok    $name: $key=$v ($cond)"
+    else
+        echo "FAIL  $name: $key=$v, want $cond: $(cat "$tmp/$name")"
+        fails=$((fails + 1))
+    fi
+}
+
+heavy=docs/examples/heavy-wheels.params
+
+run circle sim --trajectory circle --plant mujoco
+run ellipse sim --trajectory ellipse --plant mujoco
+wait
+check circle rms_pos_mm "v <= 3"
+check ellipse rms_pos_mm "v <= 5"
+check circle fault "v == \"none\""
+check ellipse rms_slip_m_s "v < 1e-4"
+
+run heavy_full sim --trajectory ellipse --plant mujoco --params "$heavy"
+run heavy_platform sim --trajectory ellipse --plant mujoco --params "$heavy" --model platform
+wait
+ratio=$(awk -v p="$(field heavy_platform rms_pos_mm)" -v f="$(field heavy_full rms_pos_mm)" \
+    'BEGIN { printf "%.2f", p / f }')
+echo "ratio=$ratio" >"$tmp/heavy_ratio"
+check heavy_ratio ratio "v >= 1.5"
+
+# One wheel loses its grip at 20 s: the least-squares residual shows it.
+run slip sim --trajectory circle --plant mujoco --duration 25 --wheel-slip 20,1,0.01
+run nominal sim --trajectory circle --plant mujoco --duration 25
+wait
+check slip max_residual_m_s "v > 0.1"
+check nominal max_residual_m_s "v < 1e-3"
+
+# Collisions: head-on (casters trailing the motion) within 2 %.
+run head_x collide --normal 180
+run head_y collide --normal 90
+run head_diag collide --normal 45 --restitution 0.5
+run head_fixed collide --normal 180 --phi 0,0,0
+wait
+for n in head_x head_y head_diag head_fixed; do
+    check $n rel_err "v <= 0.02"
+done
+
+# Bad input: exit 2 and one line.
+expect_bad() {
+    name=$1
+    shift
+    "$bin" "$@" >"$tmp/$name.out" 2>"$tmp/$name.err"
+    rc=$?
+    if [ "$rc" -eq 2 ] && [ "$(wc -l <"$tmp/$name.err")" -eq 1 ]; then
+        echo "ok    $name: $(cat "$tmp/$name.err")"
+    else
+        echo "FAIL  $name: exit $rc, stderr: $(cat "$tmp/$name.err")"
+        fails=$((fails + 1))
+    fi
+}
+expect_bad bad_plant sim --trajectory circle --plant ode
+expect_bad slip_exact sim --trajectory circle --wheel-slip 5
+expect_bad slip_wheel sim --trajectory circle --plant mujoco --wheel-slip 5,4
+expect_bad step sim --trajectory circle --plant mujoco --mujoco-step 0.01
+expect_bad no_normal collide --speed 1
+expect_bad bad_speed collide --normal 0 --speed -1
+expect_bad bad_e collide --normal 0 --restitution 2
+expect_bad bad_phi collide --normal 0 --phi 1,2
+expect_bad collide_params collide --normal 0 --params /nonexistent.params
+
+if [ "$fails" -ne 0 ]; then
+    echo "check_mujoco: $fails failed"
+    exit 1
+fi
+echo "check_mujoco: all passed"

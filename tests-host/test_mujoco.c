@@ -1,0 +1,224 @@
+/*
+ * The MuJoCo plant (tests-host/mujoco): its model against the closed form of
+ * dynamics/ (a third, independent check: MuJoCo's joint-space mass matrix
+ * projected on the rolling basis that MuJoCo's own contact Jacobians give),
+ * its encoders and its slip.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "dynamics.h"
+#include "kinematics.h"
+#include "mjplant.h"
+#include "mjxml.h"
+#include "oracle_bridge.h"
+#include "rng.h"
+#include "testutil.h"
+
+#define NSTATE  1000
+#define DEG90   1.5707963267948966
+#define MOTOR_J 1e-6 /* rotor inertia for the rotor robot; gears chosen to reflect its values */
+
+/* The plant parameters of test robot @p which. */
+static void test_plant_params(enum testutil_robot which, struct robot_params *robot,
+                              struct plant_params *plant)
+{
+    testutil_robot(which, robot);
+    plant_params_default(plant);
+    oracle_bridge_robot(robot, true, &plant->robot);
+    plant->motor_rotor_inertia_kgm2 = MOTOR_J;
+    plant->drive_gear_ratio = sqrt((double)robot->rotor_drive_kgm2 / MOTOR_J);
+    plant->steer_gear_ratio = sqrt((double)robot->rotor_steer_kgm2 / MOTOR_J);
+    if (robot->rotor_drive_kgm2 == 0.0f) {
+        plant->motor_rotor_inertia_kgm2 = 0.0;
+        plant->drive_gear_ratio = 19.0;
+        plant->steer_gear_ratio = 50.0;
+    }
+}
+
+static void start_plant(const struct plant_params *params, struct mjplant *plant)
+{
+    struct mjxml_options options;
+    mjxml_options_default(&options);
+    const double q0[9] = {0, 0, 0, DEG90, DEG90, DEG90, 0, 0, 0};
+    char err[256] = "";
+    const int rc = mjplant_init(plant, params, &options, q0, NULL, NULL, err, sizeof(err));
+    if (rc != 0) {
+        fail_msg("%s", err);
+    }
+}
+
+/* The SPEC robot on MuJoCo at its start pose. */
+static void start_default_plant(struct plant_params *params, struct mjplant *plant)
+{
+    struct robot_params robot;
+    test_plant_params(TESTUTIL_DEFAULT, &robot, params);
+    start_plant(params, plant);
+}
+
+/* Largest |I_mj - I_cf|_ab / sqrt(I_aa I_bb) over NSTATE random states. */
+static double inertia_error(enum testutil_robot which, bool wheel_dynamics)
+{
+    struct robot_params robot;
+    struct plant_params params;
+    test_plant_params(which, &robot, &params);
+    struct robot_model model;
+    assert_int_equal(robot_model_init(&model, &robot, wheel_dynamics), ROBOT_PARAMS_OK);
+    static struct mjplant plant;
+    start_plant(&params, &plant);
+    struct rng rng;
+    rng_seed(&rng, 8 + (uint64_t)which);
+    double worst = 0.0;
+    for (int k = 0; k < NSTATE; k++) {
+        float phi[3], nu[3], nu_dot[3];
+        testutil_random_state(&rng, phi, nu, nu_dot);
+        /* Pose and wheel angles do not enter I_uu: vary them too. */
+        const double q[9] = {rng_uniform(&rng, -5, 5),
+                             rng_uniform(&rng, -5, 5),
+                             rng_uniform(&rng, -4, 4),
+                             phi[0],
+                             phi[1],
+                             phi[2],
+                             rng_uniform(&rng, -9, 9),
+                             rng_uniform(&rng, -9, 9),
+                             rng_uniform(&rng, -9, 9)};
+        double i_mj[3][3];
+        assert_int_equal(mjplant_operational_inertia(&plant, q, i_mj), 0);
+        struct kin_trig trig;
+        struct kin_jacobians jac;
+        float rates[ROBOT_NCHAIN][3];
+        struct dyn_terms terms;
+        kin_trig_from_phi(&trig, phi);
+        kin_jacobians_build(&model, &trig, &jac);
+        kin_inverse(&model, &trig, nu, rates);
+        dyn_evaluate(&model, &jac, nu, rates, &terms);
+        for (int a = 0; a < 3; a++) {
+            for (int b = 0; b < 3; b++) {
+                const double scale = sqrt(i_mj[a][a] * i_mj[b][b]);
+                worst = fmax(worst, fabs(i_mj[a][b] - (double)terms.i_uu[a][b]) / scale);
+            }
+        }
+    }
+    mjplant_free(&plant);
+    return worst;
+}
+
+static void mujoco_mass_matrix_projects_to_the_closed_form_inertia(void **state)
+{
+    (void)state;
+    for (int which = 0; which < TESTUTIL_NROBOT; which++) {
+        const double err = inertia_error((enum testutil_robot)which, true);
+        struct robot_params robot;
+        printf("S^T M S against dyn_evaluate, %d states, robot %s: max rel %.3g\n", NSTATE,
+               testutil_robot((enum testutil_robot)which, &robot), err);
+        /* Float32 closed form: its own error against the oracle is 3.2e-7. */
+        assert_true(err < 1e-6);
+    }
+}
+
+static void platform_only_model_differs_from_mujoco(void **state)
+{
+    (void)state;
+    /* The comparison can tell: dropping the wheel dynamics is far outside the tolerance. */
+    const double err = inertia_error(TESTUTIL_HEAVY_WHEELS, false);
+    printf("platform-only closed form against MuJoCo, heavy wheels: max rel %.3g\n", err);
+    assert_true(err > 0.1);
+}
+
+static void rolling_plant_has_small_slip_and_counts_its_joints(void **state)
+{
+    (void)state;
+    struct plant_params params;
+    static struct mjplant plant;
+    start_default_plant(&params, &plant);
+    struct plant_sample first, last;
+    mjplant_sample(&plant, &first);
+    /* Both driven wheels backward: at phi = 90 deg the robot rolls along +y, casters trailing. */
+    double max_slip_ratio = 0.0;
+    for (int k = 0; k < 1000; k++) {
+        /* A duty ramp keeps the launch within the wheels' grip. */
+        const double u = -0.3 * (double)k / 1000.0;
+        const double duty[6] = {u, 0, u, 0, 0, 0};
+        assert_int_equal(mjplant_step(&plant, duty, 1e-3), 0);
+        double nu[3];
+        mjplant_state(&plant, NULL, nu);
+        const double speed = hypot(nu[0], nu[1]);
+        if (k >= 500) {
+            max_slip_ratio = fmax(max_slip_ratio, mjplant_slip_m_s(&plant) / speed);
+        }
+    }
+    mjplant_sample(&plant, &last);
+    double angle[6], rate[6], q[9];
+    mjplant_joints(&plant, angle, rate);
+    mjplant_state(&plant, q, NULL);
+    printf("rolling 1 s, duty ramp to 0.3: y %.4f m, theta1 %.3f rad, slip/speed %.3g\n", q[1],
+           angle[0], max_slip_ratio);
+    /* Wheel centres move along -(cos phi, -sin phi) = +y; the wheel turned accordingly. */
+    assert_true(q[1] > 0.05);
+    assert_true(fabs(q[1] / (params.robot.r_m * angle[0]) + 1.0) < 2e-3);
+    assert_true(max_slip_ratio < 4e-3); /* measured 2.0e-3 while accelerating */
+    /* The counter advanced by the joint angle in counts, modulo 2^16. */
+    const double counts =
+        angle[0] * params.drive_gear_ratio * params.counts_per_motor_rev / 6.283185307179586;
+    const int expected = (int)(uint16_t)(int)floor(counts);
+    const int seen = (int)(uint16_t)(last.counts[0] - first.counts[0]);
+    assert_true(abs(seen - expected) <= 1);
+    /* Motor revolutions passed: the drive index fired. */
+    assert_true((last.index_flags & 1u) != 0u);
+    mjplant_free(&plant);
+}
+
+static void low_friction_wheel_slips(void **state)
+{
+    (void)state;
+    struct plant_params params;
+    static struct mjplant plant;
+    start_default_plant(&params, &plant);
+    mjplant_set_wheel_friction(&plant, 0, 0.02);
+    const double duty[6] = {0.6, 0, -0.6, 0, 0, 0};
+    double max_slip = 0.0;
+    for (int k = 0; k < 300; k++) {
+        assert_int_equal(mjplant_step(&plant, duty, 1e-3), 0);
+        max_slip = fmax(max_slip, mjplant_slip_m_s(&plant));
+    }
+    printf("wheel 1 at friction 0.02, drives opposed: max slip %.3g m/s\n", max_slip);
+    assert_true(max_slip > 0.05);
+    mjplant_free(&plant);
+}
+
+static void model_generation_rejects_what_it_cannot_build(void **state)
+{
+    (void)state;
+    struct plant_params params;
+    plant_params_default(&params);
+    struct mjxml_options options;
+    mjxml_options_default(&options);
+    char small[64];
+    assert_int_equal(mjxml_write(&params, &options, small, sizeof(small)), -1);
+    params.robot.r_m = 0.0;
+    char err[256] = "";
+    assert_null(mjxml_load(&params, &options, err, sizeof(err)));
+    assert_true(strstr(err, "mujoco:") == err);
+    plant_params_default(&params);
+    options.timestep_s = 0.1;
+    assert_null(mjxml_load(&params, &options, err, sizeof(err)));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(mujoco_mass_matrix_projects_to_the_closed_form_inertia),
+        cmocka_unit_test(platform_only_model_differs_from_mujoco),
+        cmocka_unit_test(rolling_plant_has_small_slip_and_counts_its_joints),
+        cmocka_unit_test(low_friction_wheel_slips),
+        cmocka_unit_test(model_generation_rejects_what_it_cannot_build),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
