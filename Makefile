@@ -187,6 +187,7 @@ test: deps-check
 		"script:sh tests-host/scripts/check_target_objects.sh $(TARGET_NM) $(TARGET_LIB_OBJ)" \
 		"script:sh tests-host/scripts/check_cli.sh $(OMNICASTER_TEST)" \
 		"script:sh tests-host/scripts/check_sim.sh $(OMNICASTER)" \
+		"script:sh tests-host/scripts/check_paper.sh $(OMNICASTER) $(OMNICASTER_TEST)" \
 		"script:sh tests-host/scripts/check_mujoco.sh $(OMNICASTER)" \
 		"script:sh tests-host/scripts/check_firmware.sh $(FWCHECK) $(FW_F407).elf $(FW_BAD) $(TGTDIR)/obj" \
 		"script:sh tests-host/scripts/check_format.sh"

@@ -41,5 +41,7 @@ int cmd_impulse(int argc, char **argv);
 int cmd_collide(int argc, char **argv);
 int cmd_bench(int argc, char **argv);
 int cmd_sim(int argc, char **argv);
+int cmd_paper(int argc, char **argv);
+int cmd_size(int argc, char **argv);
 
 #endif /* OMNICASTER_CLI_H */

@@ -16,6 +16,8 @@ static const struct {
     {"collide", cmd_collide, "the MuJoCo robot into a wall against the impulse model"},
     {"bench", cmd_bench, "closed form against the oracle, ns per evaluation"},
     {"sim", cmd_sim, "the controller against the simulated robot"},
+    {"paper", cmd_paper, "the paper's section 5 figures (PNG, CSV) and DIR/index.md"},
+    {"size", cmd_size, "actuator sizing: torque, speed and power per driven joint"},
 };
 
 static void usage(FILE *out)
