@@ -3,9 +3,11 @@
  *   flash 1 MiB at 0x08000000, SRAM1 112 KiB + SRAM2 16 KiB contiguous at
  *   0x20000000, CCM data RAM 64 KiB at 0x10000000 (core only, no DMA).
  *
- * The stack sits at the bottom of CCM and grows down towards 0x10000000:
- * an overflow runs into unmapped memory (a bus fault, and the MPU guard
- * region below it) instead of silently into .data. DMA buffers stay in SRAM.
+ * The stack sits at the bottom of SRAM and grows down towards 0x20000000:
+ * an overflow runs into the reserved space below it (a bus fault) instead of
+ * silently into .data. Not in CCM: QEMU's netduinoplus2 has none, and the
+ * QEMU board links with this same script. CCM stays unused; DMA buffers are
+ * in SRAM, which the DMA reaches.
  */
 ENTRY(reset_handler)
 
@@ -47,7 +49,7 @@ SECTIONS
         . = . + STACK_SIZE;
         . = ALIGN(8);
         _stack_top = .;
-    } > CCM
+    } > RAM
 
     .data :
     {
@@ -77,7 +79,6 @@ SECTIONS
     } > RAM
 }
 
-ASSERT(_stack_bottom == ORIGIN(CCM), "the stack must start at the bottom of CCM (overflow guard)")
+ASSERT(_stack_bottom == ORIGIN(RAM), "the stack must start at the bottom of SRAM (overflow guard)")
 ASSERT(_stack_top - _stack_bottom >= 4K, "stack below 4 KiB")
-ASSERT(_stack_top <= ORIGIN(CCM) + LENGTH(CCM), "stack outside CCM")
 ASSERT(startup_vectors == ORIGIN(FLASH), "vector table not at the start of flash")
