@@ -21,7 +21,7 @@ void sim_options_default(struct sim_options *options)
     params_file_defaults(&options->controller);
     options->plant_substep_s = 1e-4;
     options->plant_kind = SIMPLANT_EXACT;
-    options->mujoco_timestep_s = 5e-4;
+    options->mujoco_timestep_s = 2.5e-4;
     options->wheel_slip_friction = 0.05f;
     options->csv = NULL;
 }
@@ -80,7 +80,9 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     static struct simplant plant;
     struct mjxml_options mj_options;
     mjxml_options_default(&mj_options);
-    mj_options.timestep_s = options->mujoco_timestep_s;
+    /* Equal MuJoCo steps that fill the control period (its contact solref is two of them). */
+    const double period_s = (double)(1.0f / options->rate_hz);
+    mj_options.timestep_s = period_s / ceil(period_s / options->mujoco_timestep_s - 1e-6);
     if (simplant_init(&plant, options->plant_kind, &plant_params, &mj_options, q0, initial_counts,
                       result->plant_error, sizeof(result->plant_error)) != 0) {
         return -1;

@@ -29,7 +29,7 @@ struct sim_options {
     struct params_set controller;   /**< the robot the controller believes in */
     double plant_substep_s;         /**< RK4 substep, at most 1e-4 */
     enum simplant_kind plant_kind;  /**< exact (default) or MuJoCo */
-    double mujoco_timestep_s;       /**< MuJoCo's step, at most 1e-3; default 5e-4 */
+    double mujoco_timestep_s;       /**< MuJoCo's step, at most 1e-3; default 2.5e-4 */
     float wheel_slip_at_s;          /**< > 0: at this time wheel_slip_wheel loses grip (MuJoCo) */
     int wheel_slip_wheel;           /**< 0..2 */
     float wheel_slip_friction;      /**< its friction coefficient from then on */

@@ -333,7 +333,8 @@ int mjplant_step(struct mjplant *plant, const double duty[6], double duration_s)
     mjModel *m = plant->model;
     mjData *d = plant->data;
     const struct plant_params *p = &plant->params;
-    const double n_steps = ceil(duration_s / plant->timestep_s - 1e-9);
+    /* A relative slack: a float control period (1e-3f is 1.00000005e-3 s) is not 3 steps of 1/2. */
+    const double n_steps = ceil(duration_s / plant->timestep_s - 1e-6);
     m->opt.timestep = duration_s / n_steps;
     mju_zero(d->qfrc_applied, m->nv);
     for (int k = 0; k < PLANT_NPOWERED; k++) {

@@ -51,7 +51,7 @@ wait
 ratio=$(awk -v p="$(field heavy_platform rms_pos_mm)" -v f="$(field heavy_full rms_pos_mm)" \
     'BEGIN { printf "%.2f", p / f }')
 echo "ratio=$ratio" >"$tmp/heavy_ratio"
-check heavy_ratio ratio "v >= 1.5"
+check heavy_ratio ratio "v >= 3"
 
 # One wheel loses its grip at 20 s: the least-squares residual shows it.
 run slip sim --trajectory circle --plant mujoco --duration 25 --wheel-slip 20,1,0.01
