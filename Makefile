@@ -58,8 +58,8 @@ TARGET_CFLAGS := $(TARGET_ARCH) $(WARNINGS) $(FPFLAGS) $(DEPFLAGS) -O2 -g -ffree
 
 # Host programs (tests-host/): the command line, the oracle and the plant built on it.
 ORACLE_SRC := tests-host/oracle/oracle.c tests-host/plant/plant.c
-# The link protocol is shared by the firmware and the host tools.
-PROTO_SRC  := hal/protocol.c
+# The link protocol and the firmware's controller tables are shared with the host tools.
+PROTO_SRC  := hal/protocol.c hal/app_config.c
 CLI_SRC    := $(wildcard tests-host/cli/*.c)
 CLI_MAIN   := tests-host/cli/main.c
 CLI_LIB    := $(filter-out $(CLI_MAIN),$(CLI_SRC))
@@ -76,10 +76,12 @@ test_obj = $(patsubst %.c,$(TESTDIR)/obj/%.o,$(1))
 tgt_obj  = $(patsubst %.c,$(TGTDIR)/obj/%.o,$(1))
 
 # The firmware: startup, drivers, the application and one board under hal/.
-APP_SRC      := hal/app.c hal/protocol.c
+APP_SRC      := hal/app.c hal/app_config.c hal/protocol.c
 FW_COMMON    := $(wildcard startup/*.c) $(wildcard drivers/*.c) $(APP_SRC) $(LIB_SRC)
 FW_F407      := $(TGTDIR)/omnicaster-f407
 FW_F407_OBJ  := $(call tgt_obj,$(FW_COMMON) hal/f407/board.c)
+FW_QEMU      := $(TGTDIR)/omnicaster-qemu
+FW_QEMU_OBJ  := $(call tgt_obj,$(FW_COMMON) hal/qemu/board.c)
 FW_LDFLAGS   := $(TARGET_ARCH) -nostdlib -nostartfiles -Wl,--gc-sections -Wl,--fatal-warnings
 FW_CONFIG    := $(TGTDIR)/config.stamp
 
@@ -143,7 +145,13 @@ $(FW_CONFIG): FORCE
 $(TGTDIR)/obj/hal/app.o: $(FW_CONFIG)
 $(TGTDIR)/obj/hal/app.o: TARGET_CFLAGS += -DAPP_CONTROL_RATE_HZ=$(CONTROL_RATE_HZ)
 
-firmware: $(FW_F407).elf
+firmware: $(FW_F407).elf $(FW_QEMU).elf
+
+# The processor-in-the-loop board for QEMU's netduinoplus2 (docs/pil.md).
+$(FW_QEMU).elf: $(FW_QEMU_OBJ) linker/stm32f407vg.ld
+	@echo "  LD      $@"
+	$(Q)$(TARGET_CC) $(FW_LDFLAGS) -T linker/stm32f407vg.ld -Wl,-Map=$(FW_QEMU).map \
+		-o $@ $(FW_QEMU_OBJ) -lgcc
 
 $(FW_F407).elf: $(FW_F407_OBJ) linker/stm32f407vg.ld
 	@echo "  LD      $@"

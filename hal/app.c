@@ -9,6 +9,7 @@
  */
 #include "app.h"
 
+#include "app_config.h"
 #include "fault_record.h"
 
 static struct app app_storage;
@@ -18,16 +19,6 @@ struct app *app_instance(void)
     return &app_storage;
 }
 
-/* FNV-1a over a parameter table (zeroed before it was filled: no stray padding). */
-static uint32_t fnv1a(uint32_t hash, const void *data, size_t len)
-{
-    const uint8_t *b = (const uint8_t *)data;
-    for (size_t i = 0; i < len; i++) {
-        hash = (hash ^ b[i]) * 16777619u;
-    }
-    return hash;
-}
-
 bool app_init(struct app *app, uint32_t rate_hz, uint8_t board_id, uint32_t reset_cause,
               uint32_t board_faults, const struct proto_fault_report *crash)
 {
@@ -35,17 +26,9 @@ bool app_init(struct app *app, uint32_t rate_hz, uint8_t board_id, uint32_t rese
     if (rate_hz < APP_RATE_MIN_HZ || rate_hz > APP_RATE_MAX_HZ) {
         return false;
     }
-    struct robot_params robot;
-    struct actuator_params act;
-    __builtin_memset(&robot, 0, sizeof(robot));
-    __builtin_memset(&act, 0, sizeof(act));
-    robot_params_default(&robot);
-    actuator_params_default(&act);
-    actuator_reflect_rotors(&act, &robot);
-    if (!ctl_config_default(&app->config, &robot, &act, true)) {
+    if (!app_config_default(&app->config, &app->param_hash)) {
         return false;
     }
-    app->param_hash = fnv1a(fnv1a(2166136261u, &robot, sizeof(robot)), &act, sizeof(act));
     app->rate_hz = rate_hz;
     app->dt_s = 1.0f / (float)rate_hz;
     app->board_id = board_id;
@@ -82,17 +65,65 @@ static bool motion_kind(uint8_t kind)
            kind == CTL_CMD_HOME;
 }
 
+/* The step as the log and the host see it: inputs as applied, ctl_step's outputs. */
+static void fill_hil_output(struct app *app, const struct ctl_inputs *in,
+                            const struct ctl_outputs *out, bool motors_on)
+{
+    struct proto_hil_output *h = &app->hil_output;
+    const struct ctl_command *c = &in->command;
+    const struct ctl_telemetry *t = &out->telemetry;
+    h->step = app->hil_sample.step;
+    h->command.seq = c->seq;
+    h->command.kind = c->kind;
+    h->command.trajectory = c->trajectory;
+    h->command.semi_x_m = c->semi_x_m;
+    h->command.semi_y_m = c->semi_y_m;
+    h->command.period_s = c->period_s;
+    __builtin_memcpy(h->command.velocity, c->velocity, sizeof(h->command.velocity));
+    h->mode = out->mode;
+    h->command_status = out->command_status;
+    h->motors_on = motors_on ? 1u : 0u;
+    h->ctl_status = out->status;
+    h->ctl_faults = out->faults;
+    __builtin_memcpy(h->duty, out->duty, sizeof(h->duty));
+    __builtin_memcpy(h->pose_est, t->pose_est, sizeof(h->pose_est));
+    __builtin_memcpy(h->pose_des, t->pose_des, sizeof(h->pose_des));
+    __builtin_memcpy(h->nu_est, t->nu_est, sizeof(h->nu_est));
+    __builtin_memcpy(h->phi_rad, t->phi_rad, sizeof(h->phi_rad));
+    h->residual_m_s = t->residual_m_s;
+    __builtin_memcpy(h->force, t->force, sizeof(h->force));
+    __builtin_memcpy(h->torque_nm, t->torque_nm, sizeof(h->torque_nm));
+    h->limit_scale = t->limit_scale;
+}
+
 void app_control_tick(struct app *app)
 {
     const uint32_t t0 = hal_cycles();
-    struct hal_encoder_sample sample;
-    hal_encoders_read(&sample);
     struct ctl_inputs in;
-    __builtin_memcpy(in.counts, sample.counts, sizeof(in.counts));
-    in.index_flags = sample.index_flags;
-    __builtin_memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
-
     uint32_t faults = app->faults;
+    if (app->hil) {
+        const struct proto_hil_sample *hs = &app->hil_sample;
+        __builtin_memcpy(in.counts, hs->counts, sizeof(in.counts));
+        in.index_flags = hs->index_flags;
+        __builtin_memcpy(in.index_counts, hs->index_counts, sizeof(in.index_counts));
+        if ((hs->flags & PROTO_HIL_FLAG_ESTOP) != 0u) {
+            faults |= APP_FAULT_ESTOP;
+        }
+        if (app->hil_init_pending) {
+            const struct proto_hil_start *st = &app->hil_start;
+            ctl_init(&app->ctl, &app->config, in.counts, st->pose,
+                     st->phi_known != 0u ? st->phi_rad : NULL);
+            app->ctl_seq = 0u;
+            app->hil_init_pending = false;
+        }
+    } else {
+        struct hal_encoder_sample sample;
+        hal_encoders_read(&sample);
+        __builtin_memcpy(in.counts, sample.counts, sizeof(in.counts));
+        in.index_flags = sample.index_flags;
+        __builtin_memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
+    }
+    /* The real input always counts, in hardware-in-the-loop mode too. */
     if (hal_estop_active()) {
         faults |= APP_FAULT_ESTOP;
     }
@@ -127,13 +158,17 @@ void app_control_tick(struct app *app)
     ctl_step(&app->ctl, &in, app->dt_s, &out);
 
     faults = (faults & ~APP_FAULT_CTL) | (out.faults != 0u ? APP_FAULT_CTL : 0u);
-    if ((faults & APP_FAULTS_MOTOR_OFF) != 0u || out.mode == CTL_MODE_IDLE) {
+    const bool motors_on = (faults & APP_FAULTS_MOTOR_OFF) == 0u && out.mode != CTL_MODE_IDLE;
+    if (app->hil) {
+        fill_hil_output(app, &in, &out, motors_on);
+    }
+    if (motors_on) {
+        hal_motors_write(out.duty);
+    } else {
         hal_motors_off();
         for (unsigned k = 0; k < HAL_NMOTOR; k++) {
             out.duty[k] = 0.0f;
         }
-    } else {
-        hal_motors_write(out.duty);
     }
     if (took_mailbox) {
         app->mailbox_done_status =
@@ -160,6 +195,11 @@ void app_control_tick(struct app *app)
         hal_motors_off();
     }
     app->faults = faults;
+    if (app->hil) {
+        app->hil_output.app_faults = faults;
+        app->hil_output.step_cost = cycles;
+        app->hil_output_ready = true;
+    }
     app->tick_count = app->tick_count + 1u;
 }
 
@@ -224,7 +264,38 @@ static void post_command(struct app *app, const struct proto_frame *f, const str
     app->ack_frame_seq = f->seq;
 }
 
-static void handle_frame(struct app *app, const struct proto_frame *f)
+static bool finite(float x)
+{
+    return x == x && x - x == 0.0f; /* not NaN, not infinite */
+}
+
+static bool hil_start_ok(const struct proto_hil_start *st)
+{
+    for (int a = 0; a < 3; a++) {
+        if (!finite(st->pose[a]) || (st->phi_known != 0u && !finite(st->phi_rad[a]))) {
+            return false;
+        }
+    }
+    return st->phi_known <= 1u;
+}
+
+/* The output of the step a sample triggered, once the tick has run. */
+__attribute__((noinline)) static void send_hil_output(struct app *app)
+{
+    if (!app->hil_output_ready) {
+        return;
+    }
+    struct proto_hil_output h;
+    const uint32_t saved = hal_lock_tick();
+    h = app->hil_output;
+    app->hil_output_ready = false;
+    hal_unlock_tick(saved);
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    send(app, PROTO_HIL_OUTPUT, payload, proto_pack_hil_output(&h, payload));
+}
+
+/* Not inlined: each handler's buffers stay out of app_poll's frame. */
+__attribute__((noinline)) static void handle_frame(struct app *app, const struct proto_frame *f)
 {
     struct ctl_command cmd;
     __builtin_memset(&cmd, 0, sizeof(cmd));
@@ -305,6 +376,46 @@ static void handle_frame(struct app *app, const struct proto_frame *f)
             app->fault_report_pending = true; /* repeated until cleared */
         }
         return;
+    case PROTO_HIL_START: {
+        struct proto_hil_start st;
+        if (!proto_unpack_hil_start(f, &st)) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            return;
+        }
+        if (!hil_start_ok(&st)) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_VALUE);
+            return;
+        }
+        if (app->ctl.mode != CTL_MODE_IDLE || app->ack_pending) {
+            send_ack(app, f->type, f->seq, PROTO_REFUSED);
+            return;
+        }
+        hal_tick_stop();
+        const uint32_t saved = hal_lock_tick();
+        app->hil_start = st;
+        app->hil_init_pending = true;
+        app->hil = true;
+        hal_unlock_tick(saved);
+        send_ack(app, f->type, f->seq, PROTO_OK);
+        return;
+    }
+    case PROTO_HIL_SAMPLE: {
+        struct proto_hil_sample hs;
+        if (!proto_unpack_hil_sample(f, &hs)) {
+            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            return;
+        }
+        if (!app->hil) {
+            send_ack(app, f->type, f->seq, PROTO_REFUSED);
+            return;
+        }
+        const uint32_t saved = hal_lock_tick();
+        app->hil_sample = hs;
+        hal_unlock_tick(saved);
+        hal_tick_trigger();
+        send_hil_output(app);
+        return;
+    }
     default:
         send_ack(app, f->type, f->seq, PROTO_UNKNOWN);
         return;
@@ -323,7 +434,7 @@ static uint8_t ack_result(uint8_t status)
     }
 }
 
-static void send_telemetry(struct app *app)
+__attribute__((noinline)) static void send_telemetry(struct app *app)
 {
     struct proto_telemetry t;
     const uint32_t saved = hal_lock_tick();
@@ -349,7 +460,7 @@ static void send_telemetry(struct app *app)
     send(app, PROTO_TELEMETRY, payload, proto_pack_telemetry(&t, payload));
 }
 
-static void send_status(struct app *app, uint32_t tick)
+__attribute__((noinline)) static void send_status(struct app *app, uint32_t tick)
 {
     const struct proto_status s = {
         .tick = tick,
@@ -385,6 +496,7 @@ void app_poll(struct app *app)
         }
         total += n;
     }
+    send_hil_output(app);
     if (app->ack_pending && app->mailbox_done_seq == app->mailbox.seq) {
         app->ack_pending = false;
         send_ack(app, app->ack_type, app->ack_frame_seq, ack_result(app->mailbox_done_status));

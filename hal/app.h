@@ -88,6 +88,15 @@ struct app {
     uint32_t ctl_seq; /**< seq given to ctl_step: the tick's own count */
     uint32_t taken_mailbox_seq;
 
+    /* Hardware in the loop (docs/protocol.md): samples from the link replace
+     * the encoders, each one triggers exactly one step. */
+    bool hil;              /**< set once by PROTO_HIL_START, until reset */
+    bool hil_init_pending; /**< restart the controller at the next sample */
+    struct proto_hil_start hil_start;
+    struct proto_hil_sample hil_sample; /**< main -> tick, under the lock */
+    struct proto_hil_output hil_output; /**< tick -> main, under the lock */
+    volatile bool hil_output_ready;
+
     /* Main loop only. */
     struct proto_parser parser;
     uint8_t tx_seq;

@@ -52,6 +52,21 @@ void hal_init(void);
 bool hal_tick_start(uint32_t rate_hz);
 
 /**
+ * Stop the periodic tick: from now on the control step runs only when
+ * hal_tick_trigger() asks (hardware-in-the-loop, one step per sample).
+ * Context: main.
+ */
+void hal_tick_stop(void);
+
+/**
+ * Run the control tick once, as soon as nothing more urgent runs (it pends
+ * the tick's interrupt; with the tick's priority above the main loop it has
+ * run when this returns, unless the caller holds hal_lock_tick()).
+ * Context: main.
+ */
+void hal_tick_trigger(void);
+
+/**
  * True when the tick that is running now was late: the next period had
  * already begun when it finished (a missed tick). Context: tick, at its end.
  */

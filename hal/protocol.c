@@ -261,6 +261,61 @@ static void io_info(struct io *io, struct proto_info *m)
     io_u32(io, &m->board_faults);
 }
 
+static void io_u16s(struct io *io, uint16_t *v, size_t count)
+{
+    for (size_t i = 0; i < count; i++) {
+        uint8_t lo = (uint8_t)(v[i] & 0xFFu);
+        uint8_t hi = (uint8_t)(v[i] >> 8);
+        io_u8(io, &lo);
+        io_u8(io, &hi);
+        v[i] = (uint16_t)(lo | (uint16_t)(hi << 8));
+    }
+}
+
+static void io_hil_start(struct io *io, struct proto_hil_start *m)
+{
+    io_f32(io, m->pose, 3);
+    io_f32(io, m->phi_rad, 3);
+    io_u8(io, &m->phi_known);
+}
+
+static void io_hil_sample(struct io *io, struct proto_hil_sample *m)
+{
+    io_u32(io, &m->step);
+    io_u16s(io, m->counts, 6);
+    io_u8(io, &m->index_flags);
+    io_u16s(io, m->index_counts, 6);
+    io_u8(io, &m->flags);
+}
+
+static void io_hil_output(struct io *io, struct proto_hil_output *m)
+{
+    io_u32(io, &m->step);
+    io_u32(io, &m->command.seq);
+    io_u8(io, &m->command.kind);
+    io_u8(io, &m->command.trajectory);
+    io_f32(io, &m->command.semi_x_m, 1);
+    io_f32(io, &m->command.semi_y_m, 1);
+    io_f32(io, &m->command.period_s, 1);
+    io_f32(io, m->command.velocity, 3);
+    io_u8(io, &m->mode);
+    io_u8(io, &m->command_status);
+    io_u8(io, &m->motors_on);
+    io_u32(io, &m->ctl_status);
+    io_u32(io, &m->ctl_faults);
+    io_u32(io, &m->app_faults);
+    io_f32(io, m->duty, 4);
+    io_f32(io, m->pose_est, 3);
+    io_f32(io, m->pose_des, 3);
+    io_f32(io, m->nu_est, 3);
+    io_f32(io, m->phi_rad, 3);
+    io_f32(io, &m->residual_m_s, 1);
+    io_f32(io, m->force, 3);
+    io_f32(io, m->torque_nm, 4);
+    io_f32(io, &m->limit_scale, 1);
+    io_u32(io, &m->step_cost);
+}
+
 /* Pack: the walker writes from a copy, so the message stays const. */
 #define PROTO_PACK(name, type)                                                                     \
     size_t proto_pack_##name(const struct type *m, uint8_t *out)                                   \
@@ -292,6 +347,12 @@ PROTO_PACK(telemetry, proto_telemetry)
 PROTO_PACK(status, proto_status)
 PROTO_PACK(fault_report, proto_fault_report)
 PROTO_PACK(info, proto_info)
+PROTO_PACK(hil_start, proto_hil_start)
+PROTO_PACK(hil_sample, proto_hil_sample)
+PROTO_PACK(hil_output, proto_hil_output)
+PROTO_UNPACK(hil_start, proto_hil_start, PROTO_HIL_START_LEN)
+PROTO_UNPACK(hil_sample, proto_hil_sample, PROTO_HIL_SAMPLE_LEN)
+PROTO_UNPACK(hil_output, proto_hil_output, PROTO_HIL_OUTPUT_LEN)
 PROTO_UNPACK(command, proto_command, PROTO_COMMAND_LEN)
 PROTO_UNPACK(gains, proto_gains, PROTO_GAINS_LEN)
 PROTO_UNPACK(ack, proto_ack, PROTO_ACK_LEN)

@@ -15,7 +15,7 @@
 #include <stdint.h>
 
 #define PROTO_VERSION     1u
-#define PROTO_PAYLOAD_MAX 120u
+#define PROTO_PAYLOAD_MAX 160u
 /** Decoded bytes around the payload: version, type, seq, crc16. */
 #define PROTO_OVERHEAD 5u
 /** Largest frame on the wire: COBS adds one byte per 254, plus the delimiter. */
@@ -29,11 +29,14 @@ enum proto_type {
     PROTO_CLEAR_FAULT = 0x04,   /**< empty */
     PROTO_SET_TELEMETRY = 0x05, /**< u16 control ticks per telemetry frame, 0 = off */
     PROTO_GET_INFO = 0x06,      /**< empty: answered by PROTO_INFO (and a pending fault report) */
+    PROTO_HIL_START = 0x07,     /**< struct proto_hil_start: samples from the link from now on */
+    PROTO_HIL_SAMPLE = 0x08,    /**< struct proto_hil_sample: exactly one control step */
     PROTO_ACK = 0x80,           /**< struct proto_ack */
     PROTO_TELEMETRY = 0x81,     /**< struct proto_telemetry */
     PROTO_STATUS = 0x82,        /**< struct proto_status, once a second */
     PROTO_FAULT_REPORT = 0x83,  /**< struct proto_fault_report */
     PROTO_INFO = 0x84,          /**< struct proto_info */
+    PROTO_HIL_OUTPUT = 0x85, /**< struct proto_hil_output: the step's inputs as applied, outputs */
 };
 
 /** PROTO_ACK results. */
@@ -167,6 +170,59 @@ struct proto_info {
 };
 #define PROTO_INFO_LEN 26u
 
+/** Hardware-in-the-loop start: the controller restarts at rest at @p pose. */
+struct proto_hil_start {
+    float pose[3];     /**< X, Y (m), beta (rad) */
+    float phi_rad[3];  /**< steering angles, when known */
+    uint8_t phi_known; /**< 1: phi_rad holds the angles; 0: the robot must home */
+};
+#define PROTO_HIL_START_LEN 25u
+
+/** One sample of the simulated (or recorded) robot's encoders. */
+struct proto_hil_sample {
+    uint32_t step;            /**< the host's step number, echoed in the output */
+    uint16_t counts[6];       /**< motor order */
+    uint8_t index_flags;      /**< bit k: index of joint k since the last sample */
+    uint16_t index_counts[6]; /**< counter at that index */
+    uint8_t flags;            /**< PROTO_HIL_FLAG_* */
+};
+#define PROTO_HIL_SAMPLE_LEN 30u
+#define PROTO_HIL_FLAG_ESTOP 0x01u /**< the simulated e-stop input is active */
+
+/** The command a control step applied (struct ctl_command on the wire). */
+struct proto_applied_command {
+    uint32_t seq;
+    uint8_t kind;
+    uint8_t trajectory;
+    float semi_x_m;
+    float semi_y_m;
+    float period_s;
+    float velocity[3];
+};
+
+/** Everything one control step read and wrote, for the host and the log. */
+struct proto_hil_output {
+    uint32_t step;
+    struct proto_applied_command command;
+    uint8_t mode;
+    uint8_t command_status;
+    uint8_t motors_on; /**< 0: the board held the motors off (fault or IDLE) */
+    uint32_t ctl_status;
+    uint32_t ctl_faults;
+    uint32_t app_faults;
+    float duty[4]; /**< ctl_step's duties (applied only when motors_on) */
+    float pose_est[3];
+    float pose_des[3];
+    float nu_est[3];
+    float phi_rad[3];
+    float residual_m_s;
+    float force[3];
+    float torque_nm[4];
+    float limit_scale;
+    uint32_t step_cost; /**< cycles (board) or instructions (QEMU -icount) of the step */
+};
+#define PROTO_HIL_OUTPUT_LEN 153u
+
 /* Pack into @p out (PROTO_PAYLOAD_MAX bytes); each returns the payload length. */
 size_t proto_pack_command(const struct proto_command *m, uint8_t *out);
 size_t proto_pack_gains(const struct proto_gains *m, uint8_t *out);
@@ -175,6 +231,9 @@ size_t proto_pack_telemetry(const struct proto_telemetry *m, uint8_t *out);
 size_t proto_pack_status(const struct proto_status *m, uint8_t *out);
 size_t proto_pack_fault_report(const struct proto_fault_report *m, uint8_t *out);
 size_t proto_pack_info(const struct proto_info *m, uint8_t *out);
+size_t proto_pack_hil_start(const struct proto_hil_start *m, uint8_t *out);
+size_t proto_pack_hil_sample(const struct proto_hil_sample *m, uint8_t *out);
+size_t proto_pack_hil_output(const struct proto_hil_output *m, uint8_t *out);
 
 /* Unpack a frame's payload; false when its length is not the message's. */
 bool proto_unpack_command(const struct proto_frame *f, struct proto_command *m);
@@ -184,5 +243,8 @@ bool proto_unpack_telemetry(const struct proto_frame *f, struct proto_telemetry 
 bool proto_unpack_status(const struct proto_frame *f, struct proto_status *m);
 bool proto_unpack_fault_report(const struct proto_frame *f, struct proto_fault_report *m);
 bool proto_unpack_info(const struct proto_frame *f, struct proto_info *m);
+bool proto_unpack_hil_start(const struct proto_frame *f, struct proto_hil_start *m);
+bool proto_unpack_hil_sample(const struct proto_frame *f, struct proto_hil_sample *m);
+bool proto_unpack_hil_output(const struct proto_frame *f, struct proto_hil_output *m);
 
 #endif /* OMNICASTER_PROTOCOL_H */

@@ -8,7 +8,7 @@
 #include "startup.h"
 
 /* Linker script symbols. */
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _stack_bottom;
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _stack_bottom, _stack_top;
 
 #define CPACR_REG (*(volatile uint32_t *)0xE000ED88u)
 
@@ -49,4 +49,13 @@ __attribute__((naked)) void reset_handler(void)
                      "bl reset_init\n\t"
                      "bl app_main\n\t"
                      "b .\n\t");
+}
+
+uint32_t startup_stack_free_bytes(void)
+{
+    const uint32_t *w = &_stack_bottom;
+    while (w < &_stack_top && *w == STARTUP_STACK_PAINT) {
+        w++;
+    }
+    return (uint32_t)((uintptr_t)w - (uintptr_t)&_stack_bottom);
 }

@@ -10,6 +10,9 @@
 /** Word painted over the whole stack at reset, for the high-water mark. */
 #define STARTUP_STACK_PAINT 0xC0FFEE5Au
 
+/** Bytes at the bottom of the stack never written since reset (high-water mark). */
+uint32_t startup_stack_free_bytes(void);
+
 /** The application's entry (hal/app.c); never returns. */
 __attribute__((noreturn)) void app_main(void);
 

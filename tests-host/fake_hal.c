@@ -2,6 +2,7 @@
 
 #include <string.h>
 
+#include "app.h"
 #include "fault_record.h"
 
 struct fake_hal fake_hal;
@@ -28,6 +29,18 @@ void hal_init(void)
 bool hal_tick_start(uint32_t rate_hz)
 {
     return rate_hz >= 1000u && rate_hz <= 10000u;
+}
+
+void hal_tick_stop(void)
+{
+    fake_hal.tick_stopped = true;
+}
+
+void hal_tick_trigger(void)
+{
+    /* The tick pre-empts the main loop at once, as on the board. */
+    fake_hal.triggers++;
+    app_control_tick(app_instance());
 }
 
 bool hal_tick_overrun(void)

@@ -34,6 +34,8 @@ struct fake_hal {
     unsigned locks;
     uint32_t reset_cause;
     uint32_t board_faults;
+    bool tick_stopped;
+    unsigned triggers;
 };
 
 extern struct fake_hal fake_hal;

@@ -379,6 +379,63 @@ static void info_reports_rate_board_and_parameter_hash(void **state)
     assert_true(info.param_hash != 0u);
 }
 
+static void send_sample(uint32_t step, uint8_t flags)
+{
+    struct proto_hil_sample hs;
+    memset(&hs, 0, sizeof(hs));
+    hs.step = step;
+    for (int k = 0; k < 6; k++) {
+        hs.counts[k] = (uint16_t)(1000 * k + 7);
+    }
+    hs.flags = flags;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    host_send(PROTO_HIL_SAMPLE, payload, proto_pack_hil_sample(&hs, payload));
+}
+
+static void each_hil_sample_runs_exactly_one_step_and_gets_its_output(void **state)
+{
+    (void)state;
+    send_sample(0, 0);
+    app_poll(app);
+    assert_int_equal(last_ack(PROTO_HIL_SAMPLE), PROTO_REFUSED); /* not in HIL mode yet */
+    assert_int_equal(fake_hal.triggers, 0);
+    struct proto_hil_start st;
+    memset(&st, 0, sizeof(st));
+    st.phi_rad[0] = st.phi_rad[1] = st.phi_rad[2] = 1.5707964f;
+    st.phi_known = 2; /* not a flag value */
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(last_ack(PROTO_HIL_START), PROTO_BAD_VALUE);
+    st.phi_known = 1;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(last_ack(PROTO_HIL_START), PROTO_OK);
+    assert_true(fake_hal.tick_stopped);
+    tx_pos = fake_hal.tx_len;
+    for (uint32_t k = 0; k < 5; k++) {
+        send_sample(100 + k, 0);
+    }
+    app_poll(app);
+    assert_int_equal(fake_hal.triggers, 5);
+    assert_int_equal(app->tick_count, 5);
+    struct proto_frame f;
+    assert_int_equal(board_frames(PROTO_HIL_OUTPUT, &f), 5);
+    struct proto_hil_output h;
+    assert_true(proto_unpack_hil_output(&f, &h));
+    assert_int_equal(h.step, 104);
+    assert_int_equal(h.mode, CTL_MODE_IDLE);
+    assert_int_equal(h.motors_on, 0);
+    /* Homed from the start: the steering angles are the ones given. */
+    assert_float_equal(h.phi_rad[0], 1.5707964f, 1e-4f); /* to the encoder count */
+    /* A sample with the e-stop flag latches the fault, as the input does. */
+    send_sample(105, PROTO_HIL_FLAG_ESTOP);
+    app_poll(app);
+    assert_int_equal(board_frames(PROTO_HIL_OUTPUT, &f), 1);
+    assert_true(proto_unpack_hil_output(&f, &h));
+    assert_true((h.app_faults & APP_FAULT_ESTOP) != 0u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -397,6 +454,7 @@ int main(void)
         cmocka_unit_test_setup(a_crashed_boot_is_reported_and_blocks_motion_until_cleared, setup),
         cmocka_unit_test_setup(a_full_transmit_ring_drops_whole_frames_and_counts_them, setup),
         cmocka_unit_test_setup(info_reports_rate_board_and_parameter_hash, setup),
+        cmocka_unit_test_setup(each_hil_sample_runs_exactly_one_step_and_gets_its_output, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -74,8 +74,6 @@ static struct {
     struct usart link;
 } board;
 
-extern uint32_t _stack_bottom, _stack_top; /* linker script */
-
 static uint32_t reset_cause_from(uint32_t csr)
 {
     uint32_t cause = 0u;
@@ -173,6 +171,19 @@ bool hal_tick_start(uint32_t rate_hz)
     }
     gpio_write(pin_led_ok, true);
     return true;
+}
+
+void hal_tick_stop(void)
+{
+    TIM7->DIER = 0u;
+    TIM7->CR1 &= ~TIM_CR1_CEN;
+    TIM7->SR = 0u;
+}
+
+void hal_tick_trigger(void)
+{
+    cortex_irq_pend(BOARD_IRQ_TIM7);
+    cortex_dsb_isb(); /* the tick runs here, before the caller goes on */
 }
 
 bool hal_tick_overrun(void)
@@ -308,11 +319,7 @@ uint32_t hal_reset_cause(void)
 
 uint32_t hal_stack_free_bytes(void)
 {
-    const uint32_t *w = &_stack_bottom;
-    while (w < &_stack_top && *w == STARTUP_STACK_PAINT) {
-        w++;
-    }
-    return (uint32_t)((uintptr_t)w - (uintptr_t)&_stack_bottom);
+    return startup_stack_free_bytes();
 }
 
 uint32_t hal_lock_tick(void)

@@ -41,6 +41,9 @@ int cmd_impulse(int argc, char **argv);
 int cmd_collide(int argc, char **argv);
 int cmd_bench(int argc, char **argv);
 int cmd_sim(int argc, char **argv);
+int cmd_hil(int argc, char **argv);
+int cmd_record(int argc, char **argv);
+int cmd_replay(int argc, char **argv);
 int cmd_paper(int argc, char **argv);
 int cmd_size(int argc, char **argv);
 

@@ -16,6 +16,9 @@ static const struct {
     {"collide", cmd_collide, "the MuJoCo robot into a wall against the impulse model"},
     {"bench", cmd_bench, "closed form against the oracle, ns per evaluation"},
     {"sim", cmd_sim, "the controller against the simulated robot"},
+    {"hil", cmd_hil, "the firmware (QEMU or a board) against the simulated robot, logged"},
+    {"record", cmd_record, "a board's telemetry stream into a log"},
+    {"replay", cmd_replay, "a log through the host's control step, compared bit for bit"},
     {"paper", cmd_paper, "the paper's section 5 figures (PNG, CSV) and DIR/index.md"},
     {"size", cmd_size, "actuator sizing: torque, speed and power per driven joint"},
 };

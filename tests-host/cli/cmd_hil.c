@@ -1,0 +1,163 @@
+/*
+ * omnicaster hil (--qemu ELF | --device DEV [--baud N]) --trajectory circle|ellipse
+ *                [--duration S] [--period S] [--stop-at S] [--inject estop@S]
+ *                [--icount yes|no] [--csv FILE] --out LOG
+ * The simulated robot against the firmware: QEMU's netduinoplus2 board or a
+ * real board in its hardware-in-the-loop mode, in lockstep over the link
+ * (docs/pil.md). Every step goes to LOG (.oclog, docs/log-format.md).
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "hil.h"
+#include "sim.h"
+
+static int usage_error(const char *what)
+{
+    cli_error("hil: %s (usage: hil --qemu ELF|--device DEV --trajectory circle|ellipse --out LOG)",
+              what);
+    return CLI_BAD_INPUT;
+}
+
+static bool parse_seconds(const char *v, float lo, float hi, float *out)
+{
+    return cli_parse_number(v, out) && *out >= lo && *out <= hi;
+}
+
+int cmd_hil(int argc, char **argv)
+{
+    struct sim_options opt;
+    sim_options_default(&opt);
+    const char *qemu = NULL, *device = NULL, *out_path = NULL, *csv_path = NULL;
+    unsigned baud = 460800;
+    bool icount = true, have_trajectory = false;
+    struct hil_run run;
+    memset(&run, 0, sizeof(run));
+    for (int i = 0; i < argc; i += 2) {
+        const char *o = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (v == NULL) {
+            cli_error("hil: option '%.64s' needs a value", o);
+            return CLI_BAD_INPUT;
+        }
+        if (strcmp(o, "--qemu") == 0) {
+            qemu = v;
+        } else if (strcmp(o, "--device") == 0) {
+            device = v;
+        } else if (strcmp(o, "--baud") == 0) {
+            char *end = NULL;
+            const unsigned long b = strtoul(v, &end, 10);
+            if (end == v || *end != '\0' || b == 0 || b > 4000000ul) {
+                return usage_error("--baud takes a rate in bit/s");
+            }
+            baud = (unsigned)b;
+        } else if (strcmp(o, "--trajectory") == 0) {
+            if (strcmp(v, "circle") != 0 && strcmp(v, "ellipse") != 0) {
+                return usage_error("--trajectory takes circle or ellipse");
+            }
+            opt.trajectory = strcmp(v, "circle") == 0 ? TRAJECTORY_CIRCLE : TRAJECTORY_ELLIPSE;
+            have_trajectory = true;
+        } else if (strcmp(o, "--duration") == 0) {
+            if (!parse_seconds(v, 0.001f, 3600.0f, &opt.duration_s)) {
+                return usage_error("--duration takes seconds in (0, 3600]");
+            }
+        } else if (strcmp(o, "--period") == 0) {
+            if (!parse_seconds(v, 1.0f, 3600.0f, &opt.period_s)) {
+                return usage_error("--period takes 1 to 3600 s");
+            }
+        } else if (strcmp(o, "--stop-at") == 0) {
+            if (!parse_seconds(v, 0.001f, 3600.0f, &opt.stop_at_s)) {
+                return usage_error("--stop-at takes seconds in (0, 3600]");
+            }
+        } else if (strcmp(o, "--inject") == 0) {
+            if (strncmp(v, "estop@", 6) != 0 ||
+                !parse_seconds(v + 6, 0.001f, 3600.0f, &run.estop_at_s)) {
+                return usage_error("--inject takes estop@SECONDS");
+            }
+        } else if (strcmp(o, "--icount") == 0) {
+            if (strcmp(v, "yes") != 0 && strcmp(v, "no") != 0) {
+                return usage_error("--icount takes yes or no");
+            }
+            icount = strcmp(v, "yes") == 0;
+        } else if (strcmp(o, "--csv") == 0) {
+            csv_path = v;
+        } else if (strcmp(o, "--out") == 0) {
+            out_path = v;
+        } else {
+            cli_error("hil: unknown option '%.64s'", o);
+            return CLI_BAD_INPUT;
+        }
+    }
+    if ((qemu == NULL) == (device == NULL)) {
+        return usage_error("give exactly one of --qemu and --device");
+    }
+    if (!have_trajectory || out_path == NULL) {
+        return usage_error("--trajectory and --out are needed");
+    }
+    FILE *log = fopen(out_path, "wb");
+    if (log == NULL) {
+        cli_error("hil: %s: cannot write", out_path);
+        return CLI_BAD_INPUT;
+    }
+    FILE *csv = NULL;
+    if (csv_path != NULL && (csv = fopen(csv_path, "w")) == NULL) {
+        fclose(log);
+        cli_error("hil: %s: cannot write", csv_path);
+        return CLI_BAD_INPUT;
+    }
+    static struct hil_link link;
+    const int opened = qemu != NULL ? hil_link_open_qemu(&link, qemu, icount)
+                                    : hil_link_open_device(&link, device, baud);
+    if (opened != 0) {
+        fclose(log);
+        if (csv != NULL) {
+            fclose(csv);
+        }
+        cli_error("hil: %s", link.error);
+        return CLI_BAD_INPUT;
+    }
+    run.link = &link;
+    run.log = log;
+    int status = CLI_OK;
+    struct sim_result res;
+    memset(&res, 0, sizeof(res));
+    if (hil_run_connect(&run) != 0) {
+        cli_error("hil: %s", link.error);
+        status = CLI_BAD_INPUT;
+    } else {
+        opt.rate_hz = (float)run.info.control_rate_hz;
+        opt.csv = csv;
+        opt.remote_start = hil_remote_start;
+        opt.remote_step = hil_remote_step;
+        opt.remote_ctx = &run;
+        if (sim_run(&opt, &res) != 0) {
+            cli_error("hil: the simulation did not start: %s", res.plant_error);
+            status = CLI_BAD_INPUT;
+        } else if (res.remote_failed) {
+            cli_error("hil: step %u: %s", (unsigned)run.step, link.error);
+            status = CLI_BAD_INPUT;
+        }
+    }
+    hil_link_close(&link);
+    if (fclose(log) != 0) {
+        cli_error("hil: %s: write failed", out_path);
+        status = CLI_BAD_INPUT;
+    }
+    if (csv != NULL) {
+        fclose(csv);
+    }
+    if (status != CLI_OK) {
+        return status;
+    }
+    const double mean = run.step > 1 ? run.insns_sum / (double)(run.step - 1) : 0.0;
+    printf("result: trajectory=%s model=full rms_pos_mm=%.4f max_pos_mm=%.4f "
+           "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s board=%s "
+           "isr_insns_max=%u isr_insns_mean=%.0f\n",
+           opt.trajectory == TRAJECTORY_CIRCLE ? "circle" : "ellipse", res.rms_pos_mm,
+           res.max_pos_mm, res.rms_heading_mrad, res.max_duty, res.steps,
+           run.estop_at_s > 0.0f ? "estop" : "none", run.info.board == 2 ? "qemu" : "f407",
+           (unsigned)run.insns_max, mean);
+    return CLI_OK;
+}

@@ -1,0 +1,389 @@
+/*
+ * Hardware-in-the-loop, host side (hil.h, docs/pil.md).
+ */
+#include "hil.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include "app_config.h"
+
+static void link_init(struct hil_link *link)
+{
+    memset(link, 0, sizeof(*link));
+    link->rx_fd = -1;
+    link->tx_fd = -1;
+    link->timeout_ms = 10000;
+    proto_parser_init(&link->parser);
+}
+
+int hil_link_open_qemu(struct hil_link *link, const char *elf, bool icount)
+{
+    link_init(link);
+    if (access(elf, R_OK) != 0) {
+        snprintf(link->error, sizeof(link->error), "%s: cannot read the firmware image", elf);
+        return -1;
+    }
+    int to_board[2], from_board[2];
+    if (pipe(to_board) != 0 || pipe(from_board) != 0) {
+        snprintf(link->error, sizeof(link->error), "pipe: %s", strerror(errno));
+        return -1;
+    }
+    signal(SIGPIPE, SIG_IGN); /* a QEMU that died is a write error, not a signal */
+    const pid_t pid = fork();
+    if (pid < 0) {
+        snprintf(link->error, sizeof(link->error), "fork: %s", strerror(errno));
+        return -1;
+    }
+    if (pid == 0) {
+        dup2(to_board[0], 0);
+        dup2(from_board[1], 1);
+        close(to_board[1]);
+        close(from_board[0]);
+        char *const argv_icount[] = {"qemu-system-arm",
+                                     "-M",
+                                     "netduinoplus2",
+                                     "-nodefaults",
+                                     "-display",
+                                     "none",
+                                     "-monitor",
+                                     "none",
+                                     "-serial",
+                                     "none",
+                                     "-semihosting-config",
+                                     "enable=on,target=native",
+                                     "-icount",
+                                     "shift=0",
+                                     "-kernel",
+                                     (char *)elf,
+                                     NULL};
+        char *const argv_plain[] = {"qemu-system-arm",
+                                    "-M",
+                                    "netduinoplus2",
+                                    "-nodefaults",
+                                    "-display",
+                                    "none",
+                                    "-monitor",
+                                    "none",
+                                    "-serial",
+                                    "none",
+                                    "-semihosting-config",
+                                    "enable=on,target=native",
+                                    "-kernel",
+                                    (char *)elf,
+                                    NULL};
+        execvp("qemu-system-arm", icount ? argv_icount : argv_plain);
+        fprintf(stderr, "omnicaster: qemu-system-arm: %s (make deps installs it)\n",
+                strerror(errno));
+        _exit(127);
+    }
+    close(to_board[0]);
+    close(from_board[1]);
+    link->tx_fd = to_board[1];
+    link->rx_fd = from_board[0];
+    link->qemu_pid = pid;
+    return 0;
+}
+
+static speed_t baud_code(unsigned baud)
+{
+    switch (baud) {
+    case 115200:
+        return B115200;
+    case 230400:
+        return B230400;
+    case 460800:
+        return B460800;
+    case 921600:
+        return B921600;
+    default:
+        return B0;
+    }
+}
+
+int hil_link_open_device(struct hil_link *link, const char *path, unsigned baud)
+{
+    link_init(link);
+    const speed_t speed = baud_code(baud);
+    if (speed == B0) {
+        snprintf(link->error, sizeof(link->error),
+                 "--baud %u: use 115200, 230400, 460800 (the board's) or 921600", baud);
+        return -1;
+    }
+    const int fd = open(path, O_RDWR | O_NOCTTY);
+    if (fd < 0) {
+        snprintf(link->error, sizeof(link->error), "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    struct termios tio;
+    if (tcgetattr(fd, &tio) == 0) {
+        cfmakeraw(&tio);
+        cfsetispeed(&tio, speed);
+        cfsetospeed(&tio, speed);
+        tio.c_cflag |= CLOCAL | CREAD;
+        if (tcsetattr(fd, TCSANOW, &tio) != 0) {
+            snprintf(link->error, sizeof(link->error), "%s: cannot set %u baud: %s", path, baud,
+                     strerror(errno));
+            close(fd);
+            return -1;
+        }
+    }
+    /* Not a terminal (a file or a pipe, for tests): used as it is. */
+    link->rx_fd = fd;
+    link->tx_fd = fd;
+    return 0;
+}
+
+void hil_link_close(struct hil_link *link)
+{
+    if (link->tx_fd >= 0) {
+        close(link->tx_fd);
+    }
+    if (link->rx_fd >= 0 && link->rx_fd != link->tx_fd) {
+        close(link->rx_fd);
+    }
+    link->tx_fd = link->rx_fd = -1;
+    if (link->qemu_pid > 0) {
+        /* It exits at the end of its input; do not wait for ever if it does not. */
+        for (int i = 0; i < 200; i++) {
+            if (waitpid(link->qemu_pid, NULL, WNOHANG) == link->qemu_pid) {
+                link->qemu_pid = 0;
+                return;
+            }
+            usleep(10000);
+        }
+        kill(link->qemu_pid, SIGKILL);
+        waitpid(link->qemu_pid, NULL, 0);
+        link->qemu_pid = 0;
+    }
+}
+
+int hil_link_send(struct hil_link *link, uint8_t type, const uint8_t *payload, size_t len)
+{
+    uint8_t wire[PROTO_WIRE_MAX];
+    const size_t n = proto_encode(type, link->tx_seq++, payload, len, wire);
+    size_t done = 0;
+    while (done < n) {
+        const ssize_t w = write(link->tx_fd, wire + done, n - done);
+        if (w < 0 && errno == EINTR) {
+            continue;
+        }
+        if (w <= 0) {
+            snprintf(link->error, sizeof(link->error), "link write: %s",
+                     w < 0 ? strerror(errno) : "closed");
+            return -1;
+        }
+        done += (size_t)w;
+    }
+    return 0;
+}
+
+int hil_link_wait(struct hil_link *link, uint8_t type, struct proto_frame *out)
+{
+    uint8_t buf[512];
+    for (;;) {
+        struct pollfd p = {link->rx_fd, POLLIN, 0};
+        const int r = poll(&p, 1, link->timeout_ms);
+        if (r == 0) {
+            snprintf(link->error, sizeof(link->error),
+                     "the board did not answer within %d ms (waiting for frame type 0x%02x)",
+                     link->timeout_ms, type);
+            return -1;
+        }
+        if (r < 0 && errno == EINTR) {
+            continue;
+        }
+        const ssize_t n = r > 0 ? read(link->rx_fd, buf, sizeof(buf)) : -1;
+        if (n <= 0) {
+            link->closed = true;
+            snprintf(link->error, sizeof(link->error), "the link closed (the board stopped)");
+            return -1;
+        }
+        bool found = false;
+        for (ssize_t i = 0; i < n; i++) {
+            struct proto_frame f;
+            if (!proto_parser_feed(&link->parser, buf[i], &f)) {
+                continue;
+            }
+            if (link->record != NULL) {
+                uint8_t body[4 + 2 + PROTO_PAYLOAD_MAX];
+                memset(body, 0, 4);
+                body[4] = f.type;
+                body[5] = f.seq;
+                memcpy(&body[6], f.payload, f.len);
+                (void)oclog_write_record(link->record, OCLOG_RECORD_FRAME, body,
+                                         (uint16_t)(6u + f.len));
+            }
+            struct proto_ack a;
+            if (f.type == PROTO_ACK && proto_unpack_ack(&f, &a)) {
+                link->last_ack_type = a.type;
+                link->last_ack_result = a.result;
+                if (a.result != PROTO_OK) {
+                    link->acks_refused++;
+                }
+            }
+            if (f.type == type && !found) {
+                *out = f;
+                found = true;
+            }
+        }
+        if (found) {
+            return 0;
+        }
+    }
+}
+
+int hil_run_connect(struct hil_run *run)
+{
+    struct hil_link *link = run->link;
+    struct proto_frame f;
+    if (hil_link_send(link, PROTO_GET_INFO, NULL, 0) != 0 ||
+        hil_link_wait(link, PROTO_INFO, &f) != 0) {
+        return -1;
+    }
+    if (!proto_unpack_info(&f, &run->info) || run->info.protocol_version != PROTO_VERSION) {
+        snprintf(link->error, sizeof(link->error), "the board speaks protocol %u, not %u",
+                 (unsigned)run->info.protocol_version, PROTO_VERSION);
+        return -1;
+    }
+    static struct ctl_config config;
+    uint32_t hash = 0;
+    (void)app_config_default(&config, &hash);
+    if (run->info.param_hash != hash) {
+        snprintf(link->error, sizeof(link->error),
+                 "the board's parameter tables (hash %08x) are not the host's (%08x)",
+                 (unsigned)run->info.param_hash, (unsigned)hash);
+        return -1;
+    }
+    const uint8_t off[2] = {0, 0};
+    if (hil_link_send(link, PROTO_SET_TELEMETRY, off, 2) != 0 ||
+        hil_link_wait(link, PROTO_ACK, &f) != 0) {
+        return -1;
+    }
+    run->insns_first = true;
+    return 0;
+}
+
+int hil_remote_start(void *ctx, const uint16_t counts[6], const float pose[3], const float *phi_rad)
+{
+    (void)counts; /* the board starts from the first sample's counts, as the host does */
+    struct hil_run *run = ctx;
+    struct proto_hil_start st;
+    memset(&st, 0, sizeof(st));
+    memcpy(st.pose, pose, sizeof(st.pose));
+    if (phi_rad != NULL) {
+        memcpy(st.phi_rad, phi_rad, sizeof(st.phi_rad));
+        st.phi_known = 1u;
+    }
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    struct proto_frame f;
+    if (hil_link_send(run->link, PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload)) !=
+            0 ||
+        hil_link_wait(run->link, PROTO_ACK, &f) != 0) {
+        return -1;
+    }
+    struct proto_ack a;
+    if (!proto_unpack_ack(&f, &a) || a.result != PROTO_OK) {
+        snprintf(run->link->error, sizeof(run->link->error),
+                 "the board refused hardware-in-the-loop mode (ack result %u)", (unsigned)a.result);
+        return -1;
+    }
+    if (run->log != NULL) {
+        struct oclog_header h;
+        memset(&h, 0, sizeof(h));
+        h.param_hash = run->info.param_hash;
+        h.control_rate_hz = run->info.control_rate_hz;
+        h.board = run->info.board;
+        h.phi_known = st.phi_known;
+        memcpy(h.pose, st.pose, sizeof(h.pose));
+        memcpy(h.phi_rad, st.phi_rad, sizeof(h.phi_rad));
+        if (!oclog_write_header(run->log, &h)) {
+            snprintf(run->link->error, sizeof(run->link->error), "log: write failed");
+            return -1;
+        }
+    }
+    run->last_seq = 0;
+    run->step = 0;
+    return 0;
+}
+
+void hil_output_to_ctl(const struct proto_hil_output *h, struct ctl_outputs *out)
+{
+    memset(out, 0, sizeof(*out));
+    memcpy(out->duty, h->duty, sizeof(out->duty));
+    out->mode = h->mode;
+    out->command_status = h->command_status;
+    out->status = h->ctl_status;
+    out->faults = h->ctl_faults;
+    struct ctl_telemetry *t = &out->telemetry;
+    memcpy(t->pose_est, h->pose_est, sizeof(t->pose_est));
+    memcpy(t->pose_des, h->pose_des, sizeof(t->pose_des));
+    memcpy(t->nu_est, h->nu_est, sizeof(t->nu_est));
+    memcpy(t->phi_rad, h->phi_rad, sizeof(t->phi_rad));
+    t->residual_m_s = h->residual_m_s;
+    memcpy(t->force, h->force, sizeof(t->force));
+    memcpy(t->torque_nm, h->torque_nm, sizeof(t->torque_nm));
+    t->limit_scale = h->limit_scale;
+}
+
+int hil_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, struct ctl_outputs *out)
+{
+    struct hil_run *run = ctx;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    if (in->command.seq != run->last_seq) {
+        /* A new command: sent before the sample, so this step applies it. */
+        run->last_seq = in->command.seq;
+        const struct ctl_command *c = &in->command;
+        struct proto_command m = {c->kind,     c->trajectory,
+                                  c->semi_x_m, c->semi_y_m,
+                                  c->period_s, {c->velocity[0], c->velocity[1], c->velocity[2]}};
+        if (hil_link_send(run->link, PROTO_COMMAND, payload, proto_pack_command(&m, payload)) !=
+            0) {
+            return -1;
+        }
+    }
+    struct proto_hil_sample s;
+    s.step = run->step;
+    memcpy(s.counts, in->counts, sizeof(s.counts));
+    s.index_flags = in->index_flags;
+    memcpy(s.index_counts, in->index_counts, sizeof(s.index_counts));
+    s.flags = run->estop_at_s > 0.0f && (float)run->step * dt_s >= run->estop_at_s
+                  ? PROTO_HIL_FLAG_ESTOP
+                  : 0u;
+    if (hil_link_send(run->link, PROTO_HIL_SAMPLE, payload, proto_pack_hil_sample(&s, payload)) !=
+        0) {
+        return -1;
+    }
+    struct proto_frame f;
+    struct proto_hil_output h;
+    do {
+        if (hil_link_wait(run->link, PROTO_HIL_OUTPUT, &f) != 0) {
+            return -1;
+        }
+        if (!proto_unpack_hil_output(&f, &h)) {
+            snprintf(run->link->error, sizeof(run->link->error), "bad HIL output frame");
+            return -1;
+        }
+    } while (h.step != s.step);
+    if (run->log != NULL && !oclog_write_step(run->log, &s, &h)) {
+        snprintf(run->link->error, sizeof(run->link->error), "log: write failed");
+        return -1;
+    }
+    hil_output_to_ctl(&h, out);
+    if (h.motors_on == 0u) {
+        memset(out->duty, 0, sizeof(out->duty)); /* what the plant gets: the board held them off */
+    }
+    if (!run->insns_first) {
+        run->insns_sum += (double)h.step_cost;
+        run->insns_max = h.step_cost > run->insns_max ? h.step_cost : run->insns_max;
+    }
+    run->insns_first = false;
+    run->step++;
+    return 0;
+}

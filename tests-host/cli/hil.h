@@ -1,0 +1,74 @@
+/*
+ * The host side of hardware-in-the-loop: a link to the firmware (QEMU's
+ * netduinoplus2 as a child process over semihosting, or a serial device),
+ * and the control step run remotely for sim_run() (sim.h), logged to .oclog.
+ */
+#ifndef OMNICASTER_HIL_H
+#define OMNICASTER_HIL_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <sys/types.h>
+
+#include "ctl.h"
+#include "oclog.h"
+#include "protocol.h"
+
+struct hil_link {
+    int rx_fd;      /**< bytes from the board */
+    int tx_fd;      /**< bytes to the board */
+    pid_t qemu_pid; /**< > 0 when the board is a QEMU child */
+    struct proto_parser parser;
+    uint8_t tx_seq;
+    int timeout_ms;
+    char error[200];
+    uint32_t acks_refused; /**< ACKs that were not OK */
+    uint8_t last_ack_type, last_ack_result;
+    bool closed;  /**< the other end closed the link */
+    FILE *record; /**< when set, every frame received is logged as an OCLOG_RECORD_FRAME */
+};
+
+/** Start QEMU on @p elf (with -icount shift=0 when @p icount). @return 0 or -1 (error set). */
+int hil_link_open_qemu(struct hil_link *link, const char *elf, bool icount);
+
+/** Open a serial device at @p baud (raw 8N1). @return 0 or -1. */
+int hil_link_open_device(struct hil_link *link, const char *path, unsigned baud);
+
+/** Close the link; a QEMU child sees the end of its input and exits. */
+void hil_link_close(struct hil_link *link);
+
+/** Send one frame. @return 0 or -1. */
+int hil_link_send(struct hil_link *link, uint8_t type, const uint8_t *payload, size_t len);
+
+/**
+ * Wait for a frame of @p type (other frames are taken in passing: ACKs are
+ * counted). @return 0 with the frame in @p out, -1 on timeout or a closed link.
+ */
+int hil_link_wait(struct hil_link *link, uint8_t type, struct proto_frame *out);
+
+/** One remote run: the link, the log, and what the steps cost. */
+struct hil_run {
+    struct hil_link *link;
+    FILE *log;
+    struct proto_info info;
+    uint32_t step;
+    uint32_t last_seq;
+    float estop_at_s; /**< > 0: the simulated e-stop input is active from then on */
+    double insns_sum;
+    uint32_t insns_max;
+    bool insns_first; /**< the first step (controller start-up) is not counted */
+};
+
+/** GET_INFO, SET_TELEMETRY 0. @return 0 or -1 (link->error). */
+int hil_run_connect(struct hil_run *run);
+
+/* The callbacks of sim_options.remote_start / remote_step; ctx is a struct hil_run. */
+int hil_remote_start(void *ctx, const uint16_t counts[6], const float pose[3],
+                     const float *phi_rad);
+int hil_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, struct ctl_outputs *out);
+
+/** The outputs of a logged step as ctl_step() gives them. */
+void hil_output_to_ctl(const struct proto_hil_output *h, struct ctl_outputs *out);
+
+#endif /* OMNICASTER_HIL_H */
