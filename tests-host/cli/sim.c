@@ -93,6 +93,13 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     const float pose0[3] = {0.0f, 0.0f, 0.0f};
     const float phi0[3] = {(float)q0[3], (float)q0[4], (float)q0[5]};
     ctl_init(&ctl, &config, sample.counts, pose0, options->home ? NULL : phi0);
+    if (options->remote_start != NULL &&
+        options->remote_start(options->remote_ctx, sample.counts, pose0,
+                              options->home ? NULL : phi0) != 0) {
+        result->remote_failed = true;
+        simplant_free(&plant);
+        return 0;
+    }
 
     struct ctl_inputs in;
     memset(&in, 0, sizeof(in));
@@ -150,7 +157,12 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
             in.command.kind = CTL_CMD_STOP;
         }
         struct ctl_outputs out;
-        ctl_step(&ctl, &in, dt, &out);
+        if (options->remote_step == NULL) {
+            ctl_step(&ctl, &in, dt, &out);
+        } else if (options->remote_step(options->remote_ctx, &in, dt, &out) != 0) {
+            result->remote_failed = true;
+            break;
+        }
         result->final_mode = out.mode;
 
         double q_now[ORACLE_NQ];

@@ -9,6 +9,7 @@
 #include <stdbool.h>
 #include <stdio.h>
 
+#include "ctl.h"
 #include "params_file.h"
 #include "simplant.h"
 #include "trajectory.h"
@@ -34,6 +35,18 @@ struct sim_options {
     int wheel_slip_wheel;           /**< 0..2 */
     float wheel_slip_friction;      /**< its friction coefficient from then on */
     FILE *csv;                      /**< per-tick log, or NULL */
+    /*
+     * Where the control step runs: NULL, ctl_step() on the host; otherwise
+     * these (the firmware over its link: omnicaster hil, tests-host/cli/hil.c).
+     * remote_start gets the first sample's counts and the controller's start
+     * (phi NULL: unknown, home first); remote_step returns the duties as applied.
+     * Each returns 0, or -1 to end the run (sim_result.remote_failed).
+     */
+    int (*remote_start)(void *ctx, const uint16_t counts[6], const float pose[3],
+                        const float *phi_rad);
+    int (*remote_step)(void *ctx, const struct ctl_inputs *in, float dt_s,
+                       struct ctl_outputs *out);
+    void *remote_ctx;
 };
 
 struct sim_result {
@@ -55,6 +68,7 @@ struct sim_result {
     double rms_slip_m_s, max_slip_m_s; /**< the plant's true slip (0 on the exact plant) */
     double rms_residual_m_s;           /**< the estimator's least-squares residual */
     char plant_error[160];             /**< why the plant did not start, if it did not */
+    bool remote_failed;                /**< the remote control step gave up (link, board) */
 };
 
 /** Defaults: paper circle, 1 kHz, full model, SPEC robot for both sides. */
