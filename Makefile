@@ -7,6 +7,7 @@
 #   make firmware build/target/omnicaster-f407.elf (.bin .hex .map .lst .su)
 #   make size     flash and RAM use of the firmware
 #   make flash    program a board over ST-Link with openocd (docs/board.md)
+#   make golden   regenerate tests-host/logs/ from QEMU runs, saying what changed
 #   make deps     install the Debian packages the build and tests need
 #   make format   reformat the sources with clang-format
 #   V=1           show the commands
@@ -90,7 +91,7 @@ OMNICASTER_TEST := $(TESTDIR)/omnicaster
 TARGET_LIB_OBJ  := $(call tgt_obj,$(LIB_SRC))
 
 .PHONY: all host test run bench deps deps-check format format-check clean target-lib \
-        firmware size flash FORCE
+        firmware size flash golden FORCE
 .DEFAULT_GOAL := all
 
 all: host
@@ -203,9 +204,12 @@ test: deps-check
 bench: $(OMNICASTER)
 	$(Q)$(OMNICASTER) bench
 
+golden: $(OMNICASTER) $(FW_QEMU).elf
+	$(Q)sh tests-host/scripts/golden.sh $(OMNICASTER) $(FW_QEMU).elf tests-host/logs
+
 run: deps-check
-	$(Q)$(MAKE) --no-print-directory $(OMNICASTER)
-	$(Q)sh tests-host/scripts/demo.sh $(OMNICASTER)
+	$(Q)$(MAKE) --no-print-directory $(OMNICASTER) $(FW_QEMU).elf
+	$(Q)sh tests-host/scripts/demo.sh $(OMNICASTER) $(FW_QEMU).elf
 
 FORMAT_SRC = $(shell git ls-files '*.c' '*.h' 2>/dev/null)
 format:

@@ -1,21 +1,44 @@
 #!/bin/sh
-# make run (until the QEMU processor-in-the-loop run lands): what the model
-# says about the default robot, from the host command line.
-# Argument: the omnicaster binary.
+# make run: the firmware in QEMU drives the simulated robot around the
+# paper's circle (60 s at 1 kHz, lockstep over semihosting), the run is
+# logged, plotted and replayed on the host; the last line is the result.
+# Arguments: the omnicaster binary, the QEMU firmware image.
 set -eu
 bin=$1
+elf=$2
 out=build/run
 mkdir -p "$out"
-echo "== inertia and forces along the circle pose, steering (90, 90, 90) deg, vy = 0.5 m/s"
+echo "== the model at the circle's pose, steering (90, 90, 90) deg, vy = 0.5 m/s"
 printf 'phi1,phi2,phi3,vx,vy,w,dvx,dvy,dw\n1.5707963,1.5707963,1.5707963,0,0.5,0.1,0,0.1,0.05\n' |
-    "$bin" dynamics | tee "$out/dynamics.csv" |
-    awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) name[i] = $i; next }
-             { for (i = 1; i <= NF; i++) printf "  %-11s %s\n", name[i], $i }'
-for phi in 0,0,0 45,45,45 240,120,0 60,135,315; do
-    "$bin" impulse --phi "$phi" >"$out/impulse_$(echo "$phi" | tr , _).csv"
-    awk -F, -v phi="$phi" 'NR > 1 { if (min == "" || $2 < min) min = $2; if ($2 > max) max = $2 }
-        END { printf "== impulse at steering (%s) deg, e = 0.8, 1 m/s: %.4f .. %.4f N s\n", phi, min, max }' \
-        "$out/impulse_$(echo "$phi" | tr , _).csv"
-done
-"$bin" bench --seconds 0.3 | tail -n 1
-echo "run: outputs in $out/"
+    "$bin" dynamics >"$out/dynamics.csv"
+awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) name[i] = $i; next }
+         { for (i = 1; i <= 12; i++) printf "  %s=%s", name[i], $i; print "" }' "$out/dynamics.csv"
+echo "== processor in the loop: $elf in QEMU netduinoplus2, the paper's circle (60 s + 1 s hold)"
+"$bin" hil --qemu "$elf" --trajectory circle --out "$out/circle.oclog" --csv "$out/circle.csv" \
+    >"$out/hil.txt"
+cat "$out/hil.txt"
+gnuplot <<GP
+set terminal pngcairo size 1200,520 font "sans,10"
+set output "$out/circle.png"
+set datafile separator ","
+set multiplot layout 1,2 title "Firmware in QEMU against the simulated robot: the paper's circle at 1 kHz"
+set title "Path"
+set xlabel "X (m)"
+set ylabel "Y (m)"
+set size ratio -1
+set key bottom right
+plot "$out/circle.csv" every 50 using 8:9 with lines lw 3 lc rgb "#999999" title "desired", \
+     "" every 50 using 2:3 with lines lw 1 lc rgb "#c00000" title "true"
+set size noratio
+set title "Tracking error"
+set xlabel "t (s)"
+set ylabel "position error (mm)"
+set key top right
+plot "$out/circle.csv" every 10 using 1:26 with lines lc rgb "#0050c0" title "|true - desired|"
+unset multiplot
+GP
+echo "== replay of $out/circle.oclog through the host's ctl_step"
+"$bin" replay "$out/circle.oclog" | tee "$out/replay.txt"
+mismatches=$(sed -n 's/.*mismatches=\([0-9]*\).*/\1/p' "$out/replay.txt")
+echo "run: outputs in $out/ (circle.oclog, circle.csv, circle.png)"
+echo "$(cat "$out/hil.txt") replay_mismatches=$mismatches"

@@ -7,7 +7,7 @@ set -u
 # Debian package, and a command or file that shows it is installed.
 PACKAGES="gcc:gcc make:make libcmocka-dev:/usr/include/cmocka.h \
 gcc-arm-none-eabi:arm-none-eabi-gcc binutils-arm-none-eabi:arm-none-eabi-nm \
-clang-format:clang-format gnuplot-nox:gnuplot openocd:openocd stlink-tools:st-flash libmujoco-dev:/usr/include/mujoco/mujoco.h"
+clang-format:clang-format gnuplot-nox:gnuplot openocd:openocd stlink-tools:st-flash qemu-system-arm:qemu-system-arm libmujoco-dev:/usr/include/mujoco/mujoco.h"
 
 missing=""
 for entry in $PACKAGES; do

@@ -1,0 +1,103 @@
+#!/bin/sh
+# Processor in the loop and log replay (issue 5):
+#  - every golden log in tests-host/logs/ replays with zero mismatches;
+#  - one short closed loop of the firmware in QEMU, its log replayed bit-exactly,
+#    its step cost within the instruction budget;
+#  - truncated, damaged, foreign and empty logs: exit 2 with the byte offset;
+#  - bad hil invocations end with exit 2, never a hang; record from a file.
+#   check_pil.sh OMNICASTER QEMU_ELF
+set -u
+bin=$1
+elf=$2
+budget=${PIL_INSN_BUDGET:-2000}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+ok() { echo "check_pil: $1: ok"; }
+bad() { echo "check_pil: $1: FAIL"; fail=1; }
+
+n=0
+for log in tests-host/logs/*.oclog; do
+    out=$("$bin" replay "$log" --check 2>&1)
+    rc=$?
+    steps=$(echo "$out" | sed -n 's/.*steps=\([0-9]*\).*/\1/p')
+    if [ $rc -eq 0 ] && [ "${steps:-0}" -gt 0 ] && echo "$out" | grep -q "mismatches=0"; then
+        ok "golden $(basename "$log"): $out"
+        n=$((n + 1))
+    else
+        bad "golden $(basename "$log"): $out (exit $rc)"
+    fi
+done
+[ $n -ge 4 ] || bad "only $n golden logs in tests-host/logs/"
+
+# A short closed loop in QEMU.
+res=$("$bin" hil --qemu "$elf" --trajectory circle --duration 1 --out "$tmp/short.oclog" 2>&1)
+echo "check_pil: $res"
+rms=$(echo "$res" | sed -n 's/.*rms_pos_mm=\([0-9.]*\).*/\1/p')
+insns=$(echo "$res" | sed -n 's/.*isr_insns_max=\([0-9]*\).*/\1/p')
+mean=$(echo "$res" | sed -n 's/.*isr_insns_mean=\([0-9]*\).*/\1/p')
+if [ -n "$rms" ] && awk -v r="$rms" 'BEGIN { exit !(r < 0.5) }'; then
+    ok "QEMU circle 1 s rms_pos_mm=$rms below 0.5"
+else
+    bad "QEMU circle: $res"
+fi
+if [ -n "$insns" ] && [ "$insns" -gt 100 ] && [ "$insns" -le "$budget" ]; then
+    ok "step cost isr_insns_max=$insns isr_insns_mean=$mean within $budget instructions"
+else
+    bad "step cost isr_insns_max=${insns:-none} over the budget of $budget instructions"
+fi
+out=$("$bin" replay "$tmp/short.oclog" --check 2>&1) && echo "$out" | grep -q "steps=1000 mismatches=0" &&
+    ok "fresh log replays: $out" || bad "fresh log replay: $out"
+
+# Damaged logs: exit 2, the byte offset named, never a crash.
+size=$(wc -c <"$tmp/short.oclog")
+head -c $((size - 57)) "$tmp/short.oclog" >"$tmp/cut.oclog"
+out=$("$bin" replay "$tmp/cut.oclog" 2>&1)
+rc=$?
+[ $rc -eq 2 ] && echo "$out" | grep -q "byte [0-9]*: record cut short" && echo "$out" | grep -q "steps=999" &&
+    ok "truncated log: exit 2, prefix of 999 steps replayed" || bad "truncated log (exit $rc): $out"
+cp "$tmp/short.oclog" "$tmp/flip.oclog"
+printf '\377' | dd of="$tmp/flip.oclog" bs=1 seek=5000 conv=notrunc 2>/dev/null
+out=$("$bin" replay "$tmp/flip.oclog" 2>&1)
+rc=$?
+[ $rc -eq 2 ] && echo "$out" | grep -q "byte [0-9]*: record checksum wrong" &&
+    ok "damaged record: exit 2" || bad "damaged record (exit $rc): $out"
+cp "$tmp/short.oclog" "$tmp/head.oclog"
+printf '\001' | dd of="$tmp/head.oclog" bs=1 seek=13 conv=notrunc 2>/dev/null
+out=$("$bin" replay "$tmp/head.oclog" 2>&1)
+rc=$?
+[ $rc -eq 2 ] && echo "$out" | grep -q "byte 60: header checksum" &&
+    ok "damaged header: exit 2" || bad "damaged header (exit $rc): $out"
+for f in README.md /dev/null; do
+    out=$("$bin" replay "$f" 2>&1)
+    rc=$?
+    [ $rc -eq 2 ] && echo "$out" | grep -q "byte 0: not an .oclog" &&
+        ok "foreign file $f: exit 2" || bad "foreign file $f (exit $rc): $out"
+done
+head -c 4000 /dev/urandom >"$tmp/noise.oclog"
+"$bin" replay "$tmp/noise.oclog" >/dev/null 2>&1
+rc=$?
+[ $rc -eq 2 ] && ok "random bytes: exit 2" || bad "random bytes: exit $rc"
+
+# Bad invocations: exit 2, and no hang (each bounded by timeout).
+t0=$(date +%s)
+for args in "--qemu /nonexistent.elf --trajectory circle --out $tmp/x.oclog" \
+    "--qemu README.md --trajectory circle --out $tmp/x.oclog" \
+    "--qemu $elf --trajectory square --out $tmp/x.oclog" \
+    "--qemu $elf --trajectory circle" \
+    "--device /nonexistent/tty --trajectory circle --out $tmp/x.oclog"; do
+    # shellcheck disable=SC2086
+    out=$(timeout 60 "$bin" hil $args 2>&1)
+    rc=$?
+    [ $rc -eq 2 ] && ok "hil $args: exit 2: $(echo "$out" | head -n 1)" || bad "hil $args: exit $rc: $out"
+done
+echo "check_pil: bad invocations took $(($(date +%s) - t0)) s"
+
+# record from a "device" that is a file holding two frames (STATUS, ACK).
+printf '\004\001\202\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\003\275\005\000\006\001\200\002\002\007\003\377\163\000garbage\000' >"$tmp/dev"
+out=$("$bin" record --device "$tmp/dev" --out "$tmp/rec.oclog" 2>&1)
+rc=$?
+[ $rc -eq 0 ] && echo "$out" | grep -q "frames=2 " && ok "record: $out" || bad "record (exit $rc): $out"
+out=$("$bin" replay "$tmp/rec.oclog" 2>&1)
+echo "$out" | grep -q "steps=0 mismatches=0 frames=2" && ok "recorded stream: $out" || bad "recorded stream: $out"
+exit $fail
