@@ -1,9 +1,11 @@
 /*
  * omnicaster collide --normal DEG [--speed V] [--restitution E] [--phi D1,D2,D3]
- *                    [--params FILE]
+ *                    [--gravity G] [--params FILE]
  * The MuJoCo robot coasts at speed V into a fixed frictionless wall whose
  * normal points along DEG in the body frame; the measured velocity jump
  * against eqs. (57)-(60) with the closed-form I_uu (dynamics/impulse.h).
+ * --gravity (default 9.81 m/s^2) can hold the wheels down harder, to test
+ * the model where its rolling constraints would otherwise break.
  */
 #include <math.h>
 #include <stdio.h>
@@ -24,7 +26,7 @@
 #define COLLIDE_TIMEOUT_S 0.2
 
 struct collide_options {
-    double normal_rad, speed_m_s, restitution;
+    double normal_rad, speed_m_s, restitution, gravity_m_s2;
     double phi_rad[3];
     bool have_phi;
     const char *params_path;
@@ -43,6 +45,7 @@ static int parse(int argc, char **argv, struct collide_options *o)
     bool have_normal = false;
     o->speed_m_s = 1.0;
     o->restitution = 0.8;
+    o->gravity_m_s2 = 9.81;
     o->have_phi = false;
     o->params_path = NULL;
     for (int i = 0; i < argc; i++) {
@@ -64,6 +67,9 @@ static int parse(int argc, char **argv, struct collide_options *o)
         } else if (strcmp(opt, "--restitution") == 0 && cli_parse_number(val, &x) && x >= 0.0f &&
                    x <= 1.0f) {
             o->restitution = (double)x;
+        } else if (strcmp(opt, "--gravity") == 0 && cli_parse_number(val, &x) && x >= 1.0f &&
+                   x <= 10000.0f) {
+            o->gravity_m_s2 = (double)x;
         } else if (strcmp(opt, "--phi") == 0 && cli_parse_list(val, deg, 3)) {
             for (int k = 0; k < 3; k++) {
                 o->phi_rad[k] = (double)deg[k] * DEG_TO_RAD;
@@ -74,7 +80,7 @@ static int parse(int argc, char **argv, struct collide_options *o)
         } else {
             cli_error("collide: bad option or value '%.64s %.64s' (usage: omnicaster collide "
                       "--normal DEG [--speed V in (0, 5]] [--restitution E in [0, 1]] "
-                      "[--phi D1,D2,D3] [--params FILE])",
+                      "[--phi D1,D2,D3] [--gravity G in [1, 10000]] [--params FILE])",
                       opt, val);
             return -1;
         }
@@ -149,6 +155,7 @@ static int simulate(const struct collide_options *o, const struct params_set *pa
     mjxml_options_default(&mo);
     mo.timestep_s = COLLIDE_STEP_S;
     mo.wheel_friction = COLLIDE_FRICTION;
+    mo.gravity_m_s2 = o->gravity_m_s2;
     mo.wall = true;
     mo.wall_normal[0] = cos(o->normal_rad);
     mo.wall_normal[1] = sin(o->normal_rad);

@@ -15,6 +15,7 @@ void mjxml_options_default(struct mjxml_options *options)
     memset(options, 0, sizeof(*options));
     options->timestep_s = 1e-3;
     options->wheel_friction = 1.0;
+    options->gravity_m_s2 = 9.81;
     options->wall_normal[0] = -1.0;
     options->wall_restitution = 0.8;
     options->wall_contact_s = 1e-3;
@@ -195,8 +196,8 @@ int mjxml_write(const struct plant_params *params, const struct mjxml_options *o
 {
     const struct oracle_robot *r = &params->robot;
     if (!(options->timestep_s >= 1e-6 && options->timestep_s <= 2e-3) ||
-        !(options->wheel_friction > 0.0) || !(r->r_m > 0.0) || !(r->d_m > 0.0) ||
-        !(params->motor_resistance_ohm > 0.0) || !(r->m_platform_kg > 0.0) ||
+        !(options->wheel_friction > 0.0) || !(options->gravity_m_s2 >= 0.0) || !(r->r_m > 0.0) ||
+        !(r->d_m > 0.0) || !(params->motor_resistance_ohm > 0.0) || !(r->m_platform_kg > 0.0) ||
         !(r->i_platform_z_kgm2 > 0.0) || buf == NULL || size == 0) {
         return -1;
     }
@@ -204,10 +205,10 @@ int mjxml_write(const struct plant_params *params, const struct mjxml_options *o
     put(&x, "<mujoco model=\"omnicaster\">\n");
     put(&x, "  <compiler angle=\"radian\" inertiafromgeom=\"false\"/>\n");
     put(&x,
-        "  <option timestep=\"%.17g\" gravity=\"0 0 -9.81\" integrator=\"Euler\" "
+        "  <option timestep=\"%.17g\" gravity=\"0 0 %.17g\" integrator=\"Euler\" "
         "cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"100\" "
         "tolerance=\"1e-10\"/>\n",
-        options->timestep_s);
+        options->timestep_s, -options->gravity_m_s2);
     put(&x, "  <size nconmax=\"32\" njmax=\"128\"/>\n");
     put(&x, "  <worldbody>\n");
     put(&x, "    <geom name=\"floor\" type=\"plane\" size=\"0 0 1\" contype=\"2\" "

@@ -24,6 +24,7 @@
 struct mjxml_options {
     double timestep_s;       /**< MuJoCo step, 1e-6..2e-3; wheel-floor solref is two of them */
     double wheel_friction;   /**< wheel-floor sliding friction coefficient, > 0 */
+    double gravity_m_s2;     /**< downward acceleration, >= 0 (9.81) */
     bool wall;               /**< add a fixed wall and a bumper on the platform */
     double wall_normal[2];   /**< unit wall normal in the world frame, pointing at the robot */
     double wall_gap_m;       /**< bumper to wall at the start, >= 0 */
@@ -34,7 +35,7 @@ struct mjxml_options {
     bool motors_powered[6];  /**< joints whose back-EMF damping is in the model (motor order) */
 };
 
-/* Defaults: 1 ms step, friction 1, no wall, motors 0..3 powered. */
+/* Defaults: 1 ms step, friction 1, gravity 9.81, no wall, motors 0..3 powered. */
 void mjxml_options_default(struct mjxml_options *options);
 
 /*

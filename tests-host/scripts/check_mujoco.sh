@@ -65,10 +65,21 @@ run head_x collide --normal 180
 run head_y collide --normal 90
 run head_diag collide --normal 45 --restitution 0.5
 run head_fixed collide --normal 180 --phi 0,0,0
+# Oblique (casters not along n): a wheel lifts and the model's constraints
+# break; with the wheels held down (20 g) the model holds again.
+run oblique collide --normal 135 --phi 0,0,0
+run oblique_held collide --normal 135 --phi 0,0,0 --gravity 200
+run paper_held collide --normal 100 --phi 60,135,315 --gravity 200
 wait
-for n in head_x head_y head_diag head_fixed; do
+for n in head_x head_y head_diag head_fixed oblique_held paper_held; do
     check $n rel_err "v <= 0.02"
 done
+check oblique min_wheel_load_n "v == 0"
+check oblique rel_err "v > 0.1"
+
+# Speed: the closed form against MuJoCo's route to the same I_uu, same run.
+"$bin" bench --seconds 0.2 | tail -n 1 >"$tmp/bench"
+check bench mujoco_ratio "v >= 4"
 
 # Bad input: exit 2 and one line.
 expect_bad() {
@@ -91,6 +102,7 @@ expect_bad no_normal collide --speed 1
 expect_bad bad_speed collide --normal 0 --speed -1
 expect_bad bad_e collide --normal 0 --restitution 2
 expect_bad bad_phi collide --normal 0 --phi 1,2
+expect_bad bad_gravity collide --normal 0 --gravity 0
 expect_bad collide_params collide --normal 0 --params /nonexistent.params
 
 if [ "$fails" -ne 0 ]; then
