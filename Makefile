@@ -8,6 +8,7 @@
 #   make size     flash and RAM use of the firmware
 #   make flash    program a board over ST-Link with openocd (docs/board.md)
 #   make golden   regenerate tests-host/logs/ from QEMU runs, saying what changed
+#   make fuzz     run every fuzz target for FUZZ_SECONDS (default 60) each
 #   make deps     install the Debian packages the build and tests need
 #   make format   reformat the sources with clang-format
 #   V=1           show the commands
@@ -91,7 +92,7 @@ OMNICASTER_TEST := $(TESTDIR)/omnicaster
 TARGET_LIB_OBJ  := $(call tgt_obj,$(LIB_SRC))
 
 .PHONY: all host test run bench deps deps-check format format-check clean target-lib \
-        firmware size flash golden FORCE
+        firmware size flash golden fuzz FORCE
 .DEFAULT_GOAL := all
 
 all: host
@@ -178,6 +179,31 @@ size: $(FW_F407).elf
 flash: $(FW_F407).elf
 	openocd -f interface/stlink.cfg -f target/stm32f4x.cfg \
 		-c "program $< verify reset exit"
+
+# Fuzz targets (libFuzzer, clang): make fuzz runs each FUZZ_SECONDS; make test
+# runs each briefly from its committed seed corpus (tests-host/fuzz/corpus/).
+FUZZ_CC      := clang
+FUZZDIR      := $(BUILD)/fuzz
+FUZZ_CFLAGS  := $(WARNINGS) $(FPFLAGS) -g -O1 -fsanitize=fuzzer,address,undefined \
+                -fno-sanitize-recover=undefined $(INCLUDES) $(HOST_DEFS)
+FUZZ_TARGETS := frame app log params csv
+FUZZ_BINS    := $(addprefix $(FUZZDIR)/fuzz_,$(FUZZ_TARGETS))
+FUZZ_SECONDS ?= 60
+$(FUZZDIR)/fuzz_frame: tests-host/fuzz/fuzz_frame.c hal/protocol.c
+$(FUZZDIR)/fuzz_app: tests-host/fuzz/fuzz_app.c hal/app.c tests-host/fake_hal.c $(LIB_SRC) \
+	$(PROTO_SRC)
+$(FUZZDIR)/fuzz_log: tests-host/fuzz/fuzz_log.c tests-host/cli/replay.c tests-host/cli/oclog.c \
+	tests-host/cli/hil.c $(LIB_SRC) $(PROTO_SRC)
+$(FUZZDIR)/fuzz_params: tests-host/fuzz/fuzz_params.c tests-host/cli/params_file.c \
+	tests-host/cli/textio.c $(LIB_SRC)
+$(FUZZDIR)/fuzz_csv: tests-host/fuzz/fuzz_csv.c tests-host/cli/textio.c
+$(FUZZ_BINS):
+	@mkdir -p $(dir $@)
+	@echo "  FUZZ    $@"
+	$(Q)$(FUZZ_CC) $(FUZZ_CFLAGS) -o $@ $(filter %.c,$^) -lm
+
+fuzz: $(FUZZ_BINS)
+	$(Q)sh tests-host/scripts/check_fuzz.sh $(FUZZ_SECONDS) $(FUZZDIR)
 
 FORCE:
 

@@ -3,7 +3,7 @@
  */
 #include "rcc.h"
 
-static bool wait_set(volatile uint32_t *reg, uint32_t mask, uint32_t value, uint32_t loops)
+static bool wait_set(const volatile uint32_t *reg, uint32_t mask, uint32_t value, uint32_t loops)
 {
     for (uint32_t i = 0; i < loops; i++) {
         if ((*reg & mask) == value) {
@@ -20,9 +20,9 @@ static bool pll_start(uint32_t in_mhz, bool from_hse, uint32_t loops)
     if (!wait_set(&RCC->CR, RCC_CR_PLLRDY, 0u, loops)) {
         return false;
     }
+    /* PLLP field 00: divide by 2. */
     RCC->PLLCFGR = (in_mhz << RCC_PLLCFGR_PLLM_POS) | (336u << RCC_PLLCFGR_PLLN_POS) |
-                   (0u << RCC_PLLCFGR_PLLP_POS) | (7u << RCC_PLLCFGR_PLLQ_POS) |
-                   (from_hse ? RCC_PLLCFGR_PLLSRC_HSE : 0u);
+                   (7u << RCC_PLLCFGR_PLLQ_POS) | (from_hse ? RCC_PLLCFGR_PLLSRC_HSE : 0u);
     RCC->CR |= RCC_CR_PLLON;
     return wait_set(&RCC->CR, RCC_CR_PLLRDY, RCC_CR_PLLRDY, loops);
 }
@@ -57,7 +57,7 @@ void rcc_clock_init(uint32_t wait_loops, struct rcc_clocks *clocks)
     } else {
         /* 16 MHz, no prescalers: timers run at their bus clock. */
         mmio_modify(&RCC->CFGR, RCC_CFGR_HPRE_MASK | RCC_CFGR_PPRE1_MASK | RCC_CFGR_PPRE2_MASK, 0u);
-        FLASH->ACR = FLASH_ACR_PRFTEN | FLASH_ACR_ICEN | FLASH_ACR_DCEN | 0u;
+        FLASH->ACR = FLASH_ACR_PRFTEN | FLASH_ACR_ICEN | FLASH_ACR_DCEN; /* 0 wait states */
         clocks->source = RCC_SOURCE_HSI;
         clocks->sysclk_hz = 16000000u;
         clocks->pclk1_hz = 16000000u;

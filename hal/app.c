@@ -139,11 +139,12 @@ void app_control_tick(struct app *app)
         app->taken_mailbox_seq = app->mailbox.seq;
         took_mailbox = true;
         const uint8_t kind = app->mailbox.kind;
-        if (motion_kind(kind) && (faults & APP_FAULTS_NO_MOTION) != 0u) {
+        /* Motion waits for a clear; a clear waits for rest and a released e-stop. */
+        const bool refused =
+            (motion_kind(kind) && (faults & APP_FAULTS_NO_MOTION) != 0u) ||
+            (kind == CTL_CMD_CLEAR_FAULT && (app->ctl.mode != CTL_MODE_IDLE || hal_estop_active()));
+        if (refused) {
             refused_status = CTL_COMMAND_REJECTED_MODE;
-        } else if (kind == CTL_CMD_CLEAR_FAULT &&
-                   (app->ctl.mode != CTL_MODE_IDLE || hal_estop_active())) {
-            refused_status = CTL_COMMAND_REJECTED_MODE; /* only at rest, e-stop released */
         } else {
             in.command = app->mailbox;
             app->ctl_seq++;

@@ -8,7 +8,7 @@
 #include "startup.h"
 
 /* Linker script symbols. */
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _stack_bottom, _stack_top;
+extern uint32_t _sidata[], _sdata[], _edata[], _sbss[], _ebss[], _stack_bottom[], _stack_top[];
 
 #define CPACR_REG (*(volatile uint32_t *)0xE000ED88u)
 
@@ -18,15 +18,18 @@ __attribute__((used)) static void reset_init(uint32_t sp)
     CPACR_REG |= 0xFu << 20; /* CP10, CP11 full access */
     __asm__ volatile("dsb\n\tisb" ::: "memory");
 
-    const uint32_t *src = &_sidata;
-    for (uint32_t *dst = &_sdata; dst < &_edata;) {
+    /* Linker symbols mark addresses, not objects: walk them as addresses. */
+    const uint32_t *src = _sidata;
+    uint32_t *dst = _sdata;
+    for (uintptr_t n = ((uintptr_t)_edata - (uintptr_t)_sdata) / 4u; n > 0u; n--) {
         *dst++ = *src++;
     }
-    for (uint32_t *dst = &_sbss; dst < &_ebss;) {
+    dst = _sbss;
+    for (uintptr_t n = ((uintptr_t)_ebss - (uintptr_t)_sbss) / 4u; n > 0u; n--) {
         *dst++ = 0u;
     }
     /* Paint from the bottom of the stack up to 64 bytes below the live frame. */
-    for (uint32_t *w = &_stack_bottom; (uint32_t)(uintptr_t)w < sp - 64u; w++) {
+    for (uint32_t *w = _stack_bottom; (uint32_t)(uintptr_t)w < sp - 64u; w++) {
         *w = STARTUP_STACK_PAINT;
     }
 
@@ -53,9 +56,11 @@ __attribute__((naked)) void reset_handler(void)
 
 uint32_t startup_stack_free_bytes(void)
 {
-    const uint32_t *w = &_stack_bottom;
-    while (w < &_stack_top && *w == STARTUP_STACK_PAINT) {
-        w++;
+    const uint32_t *w = _stack_bottom;
+    const uintptr_t words = ((uintptr_t)_stack_top - (uintptr_t)_stack_bottom) / 4u;
+    uintptr_t n = 0;
+    while (n < words && w[n] == STARTUP_STACK_PAINT) {
+        n++;
     }
-    return (uint32_t)((uintptr_t)w - (uintptr_t)&_stack_bottom);
+    return (uint32_t)(4u * n);
 }

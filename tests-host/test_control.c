@@ -105,12 +105,11 @@ static void steering_index_homes_the_absolute_angle(void **state)
     estimator_init(&est, &f.cfg, counts, pose, NULL);
     assert_false(est.steer_homed[1]);
     uint16_t idx[6] = {0};
-    uint8_t flags = 0;
     for (int step = 0; step < 1000 && !est.steer_homed[1]; step++) {
         const double before = phi2;
         phi2 += 0.001; /* 1 rad/s */
         counts[3] = encoder_count(phi2, gear, cpr, base);
-        flags = 0;
+        uint8_t flags = 0;
         if (before < 0.7 && phi2 >= 0.7) {
             flags = 1u << 3;
             idx[3] = encoder_count(0.7, gear, cpr, base);

@@ -365,8 +365,10 @@ static void test_atan2f_error_is_within_2e_7_rad(void **state)
     values[n++] = -float_of(1u);
     values[n++] = 1.0f;
     values[n++] = -1.0f;
-    while (n < GRID) {
-        double mag = pow(10.0, -30.0 + 60.0 * (double)((n - 6u) / 2u) / (double)((GRID - 8) / 2));
+    while (n + 1 < GRID) {
+        const size_t pair = (n - 6u) / 2u; /* both signs of one magnitude */
+        const size_t pairs = (GRID - 8u) / 2u;
+        double mag = pow(10.0, -30.0 + 60.0 * (double)pair / (double)pairs);
         values[n++] = (float)mag;
         values[n++] = -(float)mag;
     }

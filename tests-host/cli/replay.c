@@ -51,18 +51,26 @@ static const char *first_difference(const struct ctl_outputs *a, const struct ct
 
 int replay_file(const char *path, struct replay_result *r)
 {
-    memset(r, 0, sizeof(*r));
-    r->first_mismatch_step = -1;
     FILE *f = fopen(path, "rb");
     if (f == NULL) {
+        memset(r, 0, sizeof(*r));
+        r->first_mismatch_step = -1;
         snprintf(r->problem, sizeof(r->problem), "%s: cannot open", path);
         return -1;
     }
+    const int status = replay_stream(f, path, r);
+    fclose(f);
+    return status;
+}
+
+int replay_stream(FILE *f, const char *path, struct replay_result *r)
+{
+    memset(r, 0, sizeof(*r));
+    r->first_mismatch_step = -1;
     struct oclog_header h;
     char err[160];
     if (oclog_read_header(f, &h, err, sizeof(err)) != 0) {
         snprintf(r->problem, sizeof(r->problem), "%s: %s", path, err);
-        fclose(f);
         return -1;
     }
     static struct ctl_config config;
@@ -71,7 +79,6 @@ int replay_file(const char *path, struct replay_result *r)
         snprintf(r->problem, sizeof(r->problem),
                  "%s: byte 12: logged with parameter tables %08x, the host has %08x", path,
                  (unsigned)h.param_hash, (unsigned)hash);
-        fclose(f);
         return -1;
     }
     const float dt_s = 1.0f / (float)h.control_rate_hz;
@@ -131,6 +138,5 @@ int replay_file(const char *path, struct replay_result *r)
         }
         r->steps++;
     }
-    fclose(f);
     return status;
 }

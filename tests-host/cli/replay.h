@@ -7,6 +7,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdio.h>
 
 struct replay_result {
     long steps;
@@ -25,5 +26,8 @@ struct replay_result {
  * (replayed; r->problem says where), -1 when it could not be read at all.
  */
 int replay_file(const char *path, struct replay_result *r);
+
+/** The same from an open stream; @p path names it in messages. */
+int replay_stream(FILE *f, const char *path, struct replay_result *r);
 
 #endif /* OMNICASTER_REPLAY_H */

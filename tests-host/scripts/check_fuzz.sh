@@ -1,0 +1,26 @@
+#!/bin/sh
+# Runs every fuzz target from its committed seed corpus for a fixed time.
+#   check_fuzz.sh SECONDS FUZZ_DIR
+# The seeds (tests-host/fuzz/corpus/NAME/) are read only; what the fuzzer
+# finds goes to a scratch corpus. A crash, a hang (-timeout), a leak or a
+# sanitizer report fails the run and leaves the input in build/fuzz/.
+set -u
+seconds=$1
+dir=$2
+fail=0
+for bin in "$dir"/fuzz_*; do
+    name=${bin##*/fuzz_}
+    scratch=$(mktemp -d)
+    if "$bin" -max_total_time="$seconds" -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
+        -artifact_prefix="$dir/crash-$name-" "$scratch" "tests-host/fuzz/corpus/$name" \
+        >"$dir/$name.log" 2>&1; then
+        runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$dir/$name.log")
+        echo "check_fuzz: $name: $runs inputs in ${seconds} s, no finding: ok"
+    else
+        echo "check_fuzz: $name: FAIL (see $dir/$name.log)"
+        tail -n 20 "$dir/$name.log"
+        fail=1
+    fi
+    rm -rf "$scratch"
+done
+exit $fail
