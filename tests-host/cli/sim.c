@@ -140,6 +140,7 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     }
     double sum_pos2 = 0.0, sum_head2 = 0.0, sum_slip2 = 0.0, sum_res2 = 0.0;
     bool slip_injected = false;
+    result->slip_detected_s = -1.0;
     for (long k = 0; k < steps + homing_steps; k++) {
         if (options->wheel_slip_at_s > 0.0f && !slip_injected &&
             (double)k * (double)dt >= (double)options->wheel_slip_at_s) {
@@ -215,6 +216,10 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
             result->max_slip_m_s = fmax(result->max_slip_m_s, slip);
         }
         result->max_residual_m_s = fmax(result->max_residual_m_s, (double)tm->residual_m_s);
+        if (slip_injected && result->slip_detected_s < 0.0 &&
+            (double)tm->residual_m_s > SIM_SLIP_RESIDUAL_M_S) {
+            result->slip_detected_s = (double)k * (double)dt - (double)options->wheel_slip_at_s;
+        }
         double duty6[6] = {0, 0, 0, 0, 0, 0};
         for (int m = 0; m < 4; m++) {
             duty6[m] = (double)out.duty[m];

@@ -44,10 +44,12 @@ struct sim_options {
      */
     int (*remote_start)(void *ctx, const uint16_t counts[6], const float pose[3],
                         const float *phi_rad);
-    int (*remote_step)(void *ctx, const struct ctl_inputs *in, float dt_s,
-                       struct ctl_outputs *out);
+    int (*remote_step)(void *ctx, const struct ctl_inputs *in, float dt_s, struct ctl_outputs *out);
     void *remote_ctx;
 };
+
+/* Residual (m/s) that counts as detected slip: 7.5 times the nominal runs' largest. */
+#define SIM_SLIP_RESIDUAL_M_S 2e-3
 
 struct sim_result {
     double rms_pos_mm, max_pos_mm; /**< true position against the reference */
@@ -67,8 +69,9 @@ struct sim_result {
     bool plant_failed;                 /**< the plant could not integrate (non-finite state) */
     double rms_slip_m_s, max_slip_m_s; /**< the plant's true slip (0 on the exact plant) */
     double rms_residual_m_s;           /**< the estimator's least-squares residual */
-    char plant_error[160];             /**< why the plant did not start, if it did not */
-    bool remote_failed;                /**< the remote control step gave up (link, board) */
+    double slip_detected_s; /**< wheel-slip fault to residual > SIM_SLIP_RESIDUAL_M_S; -1: never */
+    char plant_error[160];  /**< why the plant did not start, if it did not */
+    bool remote_failed;     /**< the remote control step gave up (link, board) */
 };
 
 /** Defaults: paper circle, 1 kHz, full model, SPEC robot for both sides. */

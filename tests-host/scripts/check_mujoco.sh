@@ -58,6 +58,8 @@ run slip sim --trajectory circle --plant mujoco --duration 25 --wheel-slip 20,1,
 run nominal sim --trajectory circle --plant mujoco --duration 25
 wait
 check slip max_residual_m_s "v > 0.1"
+check slip slip_detected_s "v >= 0 && v <= 1"
+check nominal slip_detected_s "v == -1"
 check nominal max_residual_m_s "v < 1e-3"
 
 # Collisions: head-on (casters trailing the motion) within 2 %.
