@@ -18,6 +18,7 @@
 #include "kinematics.h"
 #include "mjplant.h"
 #include "mjxml.h"
+#include "oracle.h"
 #include "oracle_bridge.h"
 #include "rng.h"
 #include "testutil.h"
@@ -63,8 +64,11 @@ static void start_default_plant(struct plant_params *params, struct mjplant *pla
     start_plant(params, plant);
 }
 
-/* Largest |I_mj - I_cf|_ab / sqrt(I_aa I_bb) over NSTATE random states. */
-static double inertia_error(enum testutil_robot which, bool wheel_dynamics)
+/*
+ * Largest |I_mj - I_cf|_ab / sqrt(I_aa I_bb) over NSTATE random states, and
+ * the same against the double oracle in @p oracle_err.
+ */
+static double inertia_error(enum testutil_robot which, bool wheel_dynamics, double *oracle_err)
 {
     struct robot_params robot;
     struct plant_params params;
@@ -75,7 +79,10 @@ static double inertia_error(enum testutil_robot which, bool wheel_dynamics)
     start_plant(&params, &plant);
     struct rng rng;
     rng_seed(&rng, 8 + (uint64_t)which);
+    struct oracle_robot oracle;
+    oracle_bridge_robot(&robot, true, &oracle);
     double worst = 0.0;
+    *oracle_err = 0.0;
     for (int k = 0; k < NSTATE; k++) {
         float phi[3], nu[3], nu_dot[3];
         testutil_random_state(&rng, phi, nu, nu_dot);
@@ -99,10 +106,14 @@ static double inertia_error(enum testutil_robot which, bool wheel_dynamics)
         kin_jacobians_build(&model, &trig, &jac);
         kin_inverse(&model, &trig, nu, rates);
         dyn_evaluate(&model, &jac, nu, rates, &terms);
+        double i_or[3][3], h_or[3], t_or[3];
+        const double nu_d[3] = {nu[0], nu[1], nu[2]}, zero[3] = {0, 0, 0};
+        assert_int_equal(oracle_operational(&oracle, q, nu_d, zero, i_or, h_or, t_or), 0);
         for (int a = 0; a < 3; a++) {
             for (int b = 0; b < 3; b++) {
                 const double scale = sqrt(i_mj[a][a] * i_mj[b][b]);
                 worst = fmax(worst, fabs(i_mj[a][b] - (double)terms.i_uu[a][b]) / scale);
+                *oracle_err = fmax(*oracle_err, fabs(i_mj[a][b] - i_or[a][b]) / scale);
             }
         }
     }
@@ -114,12 +125,15 @@ static void mujoco_mass_matrix_projects_to_the_closed_form_inertia(void **state)
 {
     (void)state;
     for (int which = 0; which < TESTUTIL_NROBOT; which++) {
-        const double err = inertia_error((enum testutil_robot)which, true);
+        double oracle_err;
+        const double err = inertia_error((enum testutil_robot)which, true, &oracle_err);
         struct robot_params robot;
-        printf("S^T M S against dyn_evaluate, %d states, robot %s: max rel %.3g\n", NSTATE,
-               testutil_robot((enum testutil_robot)which, &robot), err);
+        printf("S^T M S against dyn_evaluate, %d states, robot %s: max rel %.3g (oracle: %.3g)\n",
+               NSTATE, testutil_robot((enum testutil_robot)which, &robot), err, oracle_err);
         /* Float32 closed form: its own error against the oracle is 3.2e-7. */
         assert_true(err < 1e-6);
+        /* Double against double: two independent routes to the same matrix. */
+        assert_true(oracle_err < 1e-11);
     }
 }
 
@@ -127,7 +141,8 @@ static void platform_only_model_differs_from_mujoco(void **state)
 {
     (void)state;
     /* The comparison can tell: dropping the wheel dynamics is far outside the tolerance. */
-    const double err = inertia_error(TESTUTIL_HEAVY_WHEELS, false);
+    double oracle_err;
+    const double err = inertia_error(TESTUTIL_HEAVY_WHEELS, false, &oracle_err);
     printf("platform-only closed form against MuJoCo, heavy wheels: max rel %.3g\n", err);
     assert_true(err > 0.1);
 }

@@ -83,7 +83,7 @@ static void latch_index(struct mjplant *plant)
     }
 }
 
-/* Material velocity (world) of wheel @p i's point at its floor contact. */
+/* World position of wheel @p i's floor contact: r below its centre. */
 static void contact_point(const struct mjplant *plant, int i, mjtNum point[3])
 {
     const mjtNum *centre = plant->data->xpos + 3 * plant->wheel_body[i];
@@ -235,11 +235,22 @@ int mjplant_set_state(struct mjplant *plant, const double q[9], const double nu[
     return 0;
 }
 
+/*
+ * MuJoCo prints its warnings on stdout, where the tools write their results;
+ * one line on stderr instead. Its counters (mjData.warning) still count, and
+ * mjplant_step fails on the ones that matter.
+ */
+static void warning_to_stderr(const char *msg)
+{
+    fprintf(stderr, "omnicaster: mujoco warning: %s\n", msg);
+}
+
 int mjplant_init(struct mjplant *plant, const struct plant_params *params,
                  const struct mjxml_options *options, const double q0[9], const double nu0[3],
                  const uint16_t initial_counts[6], char *err, size_t err_size)
 {
     memset(plant, 0, sizeof(*plant));
+    mju_user_warning = warning_to_stderr;
     plant->params = *params;
     plant->timestep_s = options->timestep_s;
     plant->model = mjxml_load(params, options, err, err_size);
@@ -453,6 +464,10 @@ double mjplant_min_wheel_load_n(const struct mjplant *plant)
 int mjplant_operational_inertia(struct mjplant *plant, const double q[9], double i_uu[3][3])
 {
     static double m[NV_PLANAR * NV_PLANAR], s[NV_PLANAR * 3];
+    /* Level, as the planar model is (a settled platform tilts by a few microradians). */
+    mjtNum *quat = plant->data->qpos + 3;
+    quat[0] = 1.0;
+    quat[1] = quat[2] = quat[3] = 0.0;
     set_positions(plant, q);
     if (mjplant_mass_and_basis(plant, m, s, NV_PLANAR) != NV_PLANAR) {
         return -1;

@@ -45,6 +45,7 @@ struct mjplant {
  * with operational velocity @p nu0 (body frame; NULL: rest; joint rates then
  * from the rolling constraints) and counters reading @p initial_counts at
  * joint angle 0 (NULL: 0).
+ * Sets MuJoCo's process-wide warning handler to one line on stderr.
  * @return 0, or -1 with a one-line reason in @p err (nothing to free then).
  */
 int mjplant_init(struct mjplant *plant, const struct plant_params *params,
@@ -103,7 +104,7 @@ int mjplant_mass_and_basis(struct mjplant *plant, double *m, double *s, int nv_m
 
 /*
  * MuJoCo's route to the operational inertia at configuration @p q: set the
- * positions, kinematics, composite rigid-body inertia, mj_fullM, the rolling
+ * positions (platform level), kinematics, composite rigid-body inertia, mj_fullM, the rolling
  * basis S from the contact Jacobians, I_uu = S^T M S. Leaves velocities alone.
  * Not reentrant (static scratch). @return 0, or -1 if S is singular.
  */
