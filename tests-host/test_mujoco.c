@@ -21,6 +21,7 @@
 #include "oracle.h"
 #include "oracle_bridge.h"
 #include "rng.h"
+#include "simplant.h"
 #include "testutil.h"
 
 #define NSTATE  1000
@@ -208,6 +209,51 @@ static void low_friction_wheel_slips(void **state)
     mjplant_free(&plant);
 }
 
+/* The same duties for 1 s on both plants from the same start: the same robot within the
+ * differences. */
+static void exact_and_mujoco_plants_agree_open_loop(void **state)
+{
+    (void)state;
+    struct plant_params params;
+    plant_params_default(&params);
+    const double q0[9] = {0, 0, 0, DEG90, DEG90, DEG90, 0, 0, 0};
+    const uint16_t counts0[6] = {1, 2, 3, 4, 5, 6};
+    static struct simplant plants[2];
+    const enum simplant_kind kinds[2] = {SIMPLANT_EXACT, SIMPLANT_MUJOCO};
+    char err[256] = "";
+    for (int p = 0; p < 2; p++) {
+        if (simplant_init(&plants[p], kinds[p], &params, NULL, q0, counts0, err, sizeof(err)) !=
+            0) {
+            fail_msg("%s", err);
+        }
+    }
+    struct plant_sample first[2], last[2];
+    double q[2][9];
+    for (int p = 0; p < 2; p++) {
+        simplant_sample(&plants[p], &first[p]);
+        for (int k = 0; k < 1000; k++) {
+            /* Drive along +y and swing caster 1 a little. */
+            const double u = -0.3 * (double)k / 1000.0;
+            const double duty[6] = {u, 0.05, u, 0, 0, 0};
+            assert_int_equal(simplant_step(&plants[p], duty, 1e-3), 0);
+        }
+        simplant_sample(&plants[p], &last[p]);
+        simplant_state(&plants[p], q[p], NULL);
+        simplant_free(&plants[p]);
+    }
+    printf("open loop 1 s: exact (%.5f, %.5f, %.5f) mujoco (%.5f, %.5f, %.5f), phi1 %.4f / %.4f\n",
+           q[0][0], q[0][1], q[0][2], q[1][0], q[1][1], q[1][2], q[0][3], q[1][3]);
+    for (int j = 0; j < 6; j++) {
+        assert_int_equal(first[0].counts[j], first[1].counts[j]);
+    }
+    assert_true(q[0][1] > 0.1);
+    /* Measured: 1.7e-3 of the travel, 1.6 mrad, 0.8 % of caster 1's swing. */
+    assert_true(hypot(q[1][0] - q[0][0], q[1][1] - q[0][1]) < 5e-3 * fabs(q[0][1]));
+    assert_true(fabs(q[1][2] - q[0][2]) < 5e-3);
+    assert_true(fabs(q[1][3] - q[0][3]) < 0.02 * fabs(q[0][3] - DEG90));
+    assert_false(simplant_set_wheel_friction(&plants[0], 0, 0.1));
+}
+
 static void model_generation_rejects_what_it_cannot_build(void **state)
 {
     (void)state;
@@ -233,6 +279,7 @@ int main(void)
         cmocka_unit_test(platform_only_model_differs_from_mujoco),
         cmocka_unit_test(rolling_plant_has_small_slip_and_counts_its_joints),
         cmocka_unit_test(low_friction_wheel_slips),
+        cmocka_unit_test(exact_and_mujoco_plants_agree_open_loop),
         cmocka_unit_test(model_generation_rejects_what_it_cannot_build),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
