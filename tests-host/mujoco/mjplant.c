@@ -45,11 +45,16 @@ static void quat_turn(mjtNum *quat, double angle)
  * initial count, modulo 2^16. Index cells: a drive index at every motor
  * revolution, a steering index once a steering revolution at steer_index.
  */
-static uint16_t counter_at(const struct mjplant *plant, int joint, double angle_rad)
+static uint16_t counter_of(const struct mjplant *plant, int joint, double whole_counts)
 {
-    double c = fmod(floor(angle_rad * plant->counts_per_rad[joint]), COUNTER_MOD);
+    double c = fmod(whole_counts, COUNTER_MOD);
     c = c < 0.0 ? c + COUNTER_MOD : c;
     return (uint16_t)(((uint32_t)c + plant->initial_counts[joint]) & 0xffffu);
+}
+
+static uint16_t counter_at(const struct mjplant *plant, int joint, double angle_rad)
+{
+    return counter_of(plant, joint, floor(angle_rad * plant->counts_per_rad[joint]));
 }
 
 static double index_origin(const struct mjplant *plant, int joint)
@@ -76,8 +81,12 @@ static void latch_index(struct mjplant *plant)
         }
         /* The boundary last passed: the new cell's lower one going up, its upper one going down. */
         const double edge = cell > plant->index_cell[k] ? cell : cell + 1.0;
+        /* A drive index sits on a whole motor turn: its count is exact, not rounded from an angle.
+         */
         plant->index_counts[k] =
-            counter_at(plant, k, index_origin(plant, k) + edge * index_pitch(plant, k));
+            is_drive(k)
+                ? counter_of(plant, k, edge * plant->params.counts_per_motor_rev)
+                : counter_at(plant, k, index_origin(plant, k) + edge * index_pitch(plant, k));
         plant->index_flags |= 1u << k;
         plant->index_cell[k] = cell;
     }
