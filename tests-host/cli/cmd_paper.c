@@ -73,7 +73,8 @@ struct paper_run {
     struct paper_text index;
 };
 
-static int body_width = 900, body_height = 560;
+/* Pixel size of a single-panel figure. */
+static const int body_width = 900, body_height = 560;
 
 /* Index entry: the figure, its sentence, its data @p data (a CSV name without .csv) and script. */
 static void index_entry(struct paper_run *run, const char *name, const char *data,
@@ -520,28 +521,29 @@ static int fig_impulse(struct paper_run *run, int fig, const float phi_deg[3], d
         return -1;
     }
     struct paper_text gp = {.n = 0};
-    paper_text_add(&gp,
-                   "set multiplot layout 1,2 title \"Fig. %d: steering angle (%g, %g, %g) deg, "
-                   "e = 0.8, 1 m/s\"\n"
-                   "set title \"(a) impulse |F| (N s) against the normal's direction\"\n"
-                   "set polar\nset angles degrees\nset size square\nunset xtics\nunset ytics\n"
-                   "set grid polar 30\nset border 0\nset rtics axis\nset rrange [0:*]\n"
-                   "set key below\n"
-                   "plot \"%s\" using 1:2 with lines lw 2 title \"with wheel dynamics\", \"\" "
-                   "using 1:3 with lines lw 2 dt 2 title \"without wheel dynamics\"\n"
-                   "unset polar\nset grid\nset border\nset xtics\nset ytics\nunset rtics\n"
-                   "set size ratio -1\nunset key\n"
-                   "set title \"(b) robot: platform and steering axes (grey), offset links d "
-                   "(red), wheels along their rolling direction (black)\"\n"
-                   "set xlabel \"x (m, body frame)\"\nset ylabel \"y (m)\"\n"
-                   "set offsets graph 0.15, graph 0.15, graph 0.15, graph 0.15\n"
-                   "# several data blocks: every one of them starts with a data line\n"
-                   "set datafile nocolumnheaders\n"
-                   "plot \"%s\" index 0 using 1:2 with linespoints lc rgb \"gray50\" pt 7, "
-                   "\"\" index 2:6:2 using 1:2 with lines lw 7 lc rgb \"black\", \"\" index "
-                   "1:5:2 using 1:2 with lines lw 2 lc rgb \"red\"\n"
-                   "unset multiplot\n",
-                   fig, (double)phi_deg[0], (double)phi_deg[1], (double)phi_deg[2], csv, cfg);
+    paper_text_add(
+        &gp,
+        "set multiplot layout 1,2 title \"Fig. %d: steering angle (%g, %g, %g) deg, "
+        "e = 0.8, 1 m/s\"\n"
+        "set title \"(a) impulse |F| (N s) against the normal's direction\"\n"
+        "set polar\nset angles degrees\nset size square\nunset xtics\nunset ytics\n"
+        "set grid polar 30\nset border 0\nset rtics axis\nset rrange [0:*]\n"
+        "set key below\n"
+        "plot \"%s\" using 1:2 with lines lw 2 title \"with wheel dynamics\", \"\" "
+        "using 1:3 with lines lw 2 dt 2 title \"without wheel dynamics\"\n"
+        "unset polar\nset grid\nset border\nset xtics\nset ytics\nunset rtics\n"
+        "set size ratio -1\nunset key\n"
+        "set title \"(b) the robot: platform and steering axes (grey),\\noffset links d (red), "
+        "wheels along their rolling direction (black)\"\n"
+        "set xlabel \"x (m, body frame)\"\nset ylabel \"y (m)\"\n"
+        "set offsets graph 0.15, graph 0.15, graph 0.15, graph 0.15\n"
+        "# several data blocks: every one of them starts with a data line\n"
+        "set datafile nocolumnheaders\n"
+        "plot \"%s\" index 0 using 1:2 with linespoints lc rgb \"gray50\" pt 7, "
+        "\"\" index 2:6:2 using 1:2 with lines lw 7 lc rgb \"black\", \"\" index "
+        "1:5:2 using 1:2 with lines lw 2 lc rgb \"red\"\n"
+        "unset multiplot\n",
+        fig, (double)phi_deg[0], (double)phi_deg[1], (double)phi_deg[2], csv, cfg);
     if (paper_plot_render(run->dir, name, 1100, 520, &gp) != 0) {
         return -1;
     }

@@ -68,6 +68,14 @@ if [ "$(grep -c '^[A-Z].*[0-9].*(Data:' "$out/index.md")" -ne 18 ]; then
     fail "index.md: not every figure has a measured sentence"
 fi
 
+# Each script redraws its figure on its own from the folder's files.
+checks=$((checks + 1))
+rm -f "$out/fig16_impulse_0_0_0.png"
+if ! (cd "$out" && gnuplot fig16_impulse_0_0_0.gp) >"$tmp/gp.err" 2>&1 ||
+    [ ! -s "$out/fig16_impulse_0_0_0.png" ]; then
+    fail "fig16_impulse_0_0_0.gp does not redraw its figure: $(head -c 300 "$tmp/gp.err")"
+fi
+
 # The index's numbers are the data's: peak kinetic energies of Fig. 7.
 checks=$((checks + 1))
 ke=$(awk -F, 'NR > 1 { if ($2 > a) a = $2; if ($3 > b) b = $3 } END { printf "%.5f J against %.5f J", a, b }' \
