@@ -57,6 +57,10 @@ FW_INCLUDES   := -Ihal -Idrivers -Istartup
 TARGET_CFLAGS := $(TARGET_ARCH) $(WARNINGS) $(FPFLAGS) $(DEPFLAGS) -O2 -g -ffreestanding \
                  -ffunction-sections -fdata-sections -fstack-usage -Wstack-usage=512 \
                  -fcallgraph-info=su $(addprefix -I,$(LIB_DIRS)) $(FW_INCLUDES)
+# The control step's libraries at -O3 (docs/step-cost.md): unrolled loops cut its
+# instruction count by a third; IEEE operations are not reassociated at any -O.
+# No loop becomes a call to memcpy/memset: the firmware's copy byte by byte.
+TARGET_LIB_OPT := -O3 -fno-tree-loop-distribute-patterns
 
 # Host programs (tests-host/): the command line, the oracle and the plant built on it.
 ORACLE_SRC := tests-host/oracle/oracle.c tests-host/plant/plant.c
@@ -136,6 +140,7 @@ $(TGTDIR)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
 	@echo "  CC      $< (cortex-m4f)"
 	$(Q)$(TARGET_CC) $(TARGET_CFLAGS) -c -o $@ $<
+$(addprefix $(TGTDIR)/obj/,$(addsuffix /%.o,$(LIB_DIRS))): TARGET_CFLAGS += $(TARGET_LIB_OPT)
 
 target-lib: $(TARGET_LIB_OBJ)
 

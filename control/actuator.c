@@ -4,9 +4,6 @@
 
 #include "fmath.h"
 
-/* Below this rate the Coulomb friction model is smoothed (docs/plant.md). */
-#define FRICTION_SMOOTHING_RAD_S 0.05f
-
 void actuator_params_default(struct actuator_params *params)
 {
     params->bus_voltage_v = 24.0f;
@@ -106,10 +103,7 @@ float actuator_friction_nm(const struct actuator_params *params, unsigned joint,
 {
     const float viscous = is_steer(joint) ? params->steer_viscous_nm_s : params->drive_viscous_nm_s;
     const float coulomb = is_steer(joint) ? params->steer_coulomb_nm : params->drive_coulomb_nm;
-    if (coulomb == 0.0f) {
-        return -viscous * omega_rad_s;
-    }
-    return -viscous * omega_rad_s - coulomb * fmath_tanhf(omega_rad_s / FRICTION_SMOOTHING_RAD_S);
+    return actuator_friction_of(viscous, coulomb, omega_rad_s);
 }
 
 void actuator_duty_affine(const struct actuator_params *params, unsigned joint, float omega_rad_s,
@@ -127,4 +121,21 @@ float actuator_duty(const struct actuator_params *params, unsigned joint, float 
     float gain, offset;
     actuator_duty_affine(params, joint, omega_rad_s, &gain, &offset);
     return gain * torque_nm + offset;
+}
+
+void actuator_model_init(const struct actuator_params *params, struct actuator_model *model)
+{
+    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+        const bool steer = is_steer(k);
+        model->viscous_nm_s[k] = steer ? params->steer_viscous_nm_s : params->drive_viscous_nm_s;
+        model->coulomb_nm[k] = steer ? params->steer_coulomb_nm : params->drive_coulomb_nm;
+    }
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        float offset;
+        actuator_duty_affine(params, k, 0.0f, &model->duty_per_nm[k], &offset);
+        model->kt_n_v_s[k] = params->motor_kt_nm_a * actuator_gear_ratio(params, k);
+        model->torque_max_nm[k] =
+            is_steer(k) ? params->steer_torque_max_nm : params->drive_torque_max_nm;
+    }
+    model->inv_bus_1_v = 1.0f / params->bus_voltage_v;
 }

@@ -14,6 +14,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "fmath.h"
 #include "robot.h"
 
 #define ACTUATOR_NJOINT   6
@@ -49,6 +50,23 @@ struct actuator_params {
     float steer_torque_max_nm;  /**< joint torque limit of a steering motor */
 };
 
+/** Below this rate the Coulomb friction model is smoothed (docs/plant.md). */
+#define ACTUATOR_FRICTION_SMOOTHING_RAD_S 0.05f
+
+/**
+ * The motor model's per-joint constants, derived once from checked
+ * parameters (actuator_model_init()) so that the control step does not
+ * re-derive them.
+ */
+struct actuator_model {
+    float duty_per_nm[ACTUATOR_NPOWERED];   /**< actuator_duty_affine()'s gain, 1/(N m) */
+    float kt_n_v_s[ACTUATOR_NPOWERED];      /**< Kt N, back-EMF per joint rad/s (V s) */
+    float inv_bus_1_v;                      /**< 1 / V_bus */
+    float torque_max_nm[ACTUATOR_NPOWERED]; /**< drive or steering torque limit */
+    float viscous_nm_s[ACTUATOR_NJOINT];    /**< gear friction (actuator_friction_nm()) */
+    float coulomb_nm[ACTUATOR_NJOINT];
+};
+
 /** Fill @p params with the documented defaults (docs/hardware.md). Context: any. */
 void actuator_params_default(struct actuator_params *params);
 
@@ -69,6 +87,23 @@ float actuator_gear_ratio(const struct actuator_params *params, unsigned joint);
 
 /** Encoder counts per joint revolution of @p joint (an integer valued float). */
 float actuator_counts_per_joint_rev(const struct actuator_params *params, unsigned joint);
+
+/** Derive @p model from checked @p params. Context: init. */
+void actuator_model_init(const struct actuator_params *params, struct actuator_model *model);
+
+/**
+ * Gear friction torque of a joint with coefficients @p viscous_nm_s and
+ * @p coulomb_nm at rate @p omega_rad_s; actuator_friction_nm() and the
+ * control step evaluate it. Context: ISR-safe.
+ */
+static inline float actuator_friction_of(float viscous_nm_s, float coulomb_nm, float omega_rad_s)
+{
+    if (coulomb_nm == 0.0f) {
+        return -viscous_nm_s * omega_rad_s;
+    }
+    return -viscous_nm_s * omega_rad_s -
+           coulomb_nm * fmath_tanhf(omega_rad_s / ACTUATOR_FRICTION_SMOOTHING_RAD_S);
+}
 
 /**
  * Gear friction torque acting on joint @p joint at rate @p omega_rad_s

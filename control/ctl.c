@@ -19,6 +19,7 @@ bool ctl_config_default(struct ctl_config *config, const struct robot_params *ro
         return false;
     }
     config->act = *act;
+    actuator_model_init(act, &config->motor);
     estimator_configure(&config->est, act, OBSERVER_BANDWIDTH_RAD_S);
     for (int a = 0; a < 3; a++) {
         config->gains.kp_1_s2[a] = FEEDBACK_RAD_S * FEEDBACK_RAD_S;
@@ -372,8 +373,7 @@ static void update_reference(struct ctl *ctl, float dt_s)
  * The law: commanded body acceleration from world-frame errors, then
  * T = I_uu nu_dot_cmd + h.
  */
-static void control_law(const struct ctl *ctl, const struct kin_jacobians *jac,
-                        const float rates[ROBOT_NCHAIN][3], float t[3])
+static void control_law(const struct ctl *ctl, float t[3])
 {
     const struct ctl_gains *g = &ctl->config->gains;
     const float *pose = ctl->est.pose;
@@ -404,7 +404,7 @@ static void control_law(const struct ctl *ctl, const struct kin_jacobians *jac,
     const float nu_dot[3] = {c * ax_w + s * ay_w + nu[2] * nu[1],
                              -s * ax_w + c * ay_w - nu[2] * nu[0], alpha};
     struct dyn_terms terms;
-    dyn_evaluate(&ctl->config->model, jac, nu, rates, &terms);
+    dyn_evaluate_geometry(&ctl->config->model, &ctl->est.geom, nu, ctl->est.chain_rates, &terms);
     dyn_force(&terms, nu_dot, t);
 }
 
@@ -413,24 +413,31 @@ static void control_law(const struct ctl *ctl, const struct kin_jacobians *jac,
  * distribution, own friction added, motor model, then one scale factor that
  * keeps every motor within its torque and duty limits.
  */
-static float drive(const struct ctl *ctl, const struct kin_jacobians *jac, const float t[3],
-                   float tau[ACTUATOR_NPOWERED], float duty[ACTUATOR_NPOWERED])
+static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_NPOWERED],
+                   float duty[ACTUATOR_NPOWERED])
 {
     const struct ctl_config *cfg = ctl->config;
     const struct actuator_params *act = &cfg->act;
+    const struct actuator_model *mot = &cfg->motor;
     const float *rate = ctl->est.joint_rate_rad_s;
 
     /* Wheel 3's gear friction acts on the platform through chain 3's rows. */
-    const float(*g3)[3] = jac->g_inv[2];
-    const float f_theta3 = actuator_friction_nm(act, ACTUATOR_DRIVE3, rate[ACTUATOR_DRIVE3]);
-    const float f_phi3 = actuator_friction_nm(act, ACTUATOR_STEER3, rate[ACTUATOR_STEER3]);
-    float t_motors[3];
-    for (int a = 0; a < 3; a++) {
-        t_motors[a] = t[a] - g3[KIN_THETA][a] * f_theta3 - g3[KIN_PHI][a] * f_phi3;
-    }
+    const struct kin_geometry *geom = &ctl->est.geom;
+    const float *g3_theta = geom->g_theta[2];
+    const float *g3_eta = geom->g_eta[2];
+    const float f_theta3 =
+        actuator_friction_of(mot->viscous_nm_s[ACTUATOR_DRIVE3], mot->coulomb_nm[ACTUATOR_DRIVE3],
+                             rate[ACTUATOR_DRIVE3]);
+    const float f_phi3 =
+        actuator_friction_of(mot->viscous_nm_s[ACTUATOR_STEER3], mot->coulomb_nm[ACTUATOR_STEER3],
+                             rate[ACTUATOR_STEER3]);
+    /* g_phi = e_z - g_eta */
+    const float t_motors[3] = {t[0] - g3_theta[0] * f_theta3 + g3_eta[0] * f_phi3,
+                               t[1] - g3_theta[1] * f_theta3 + g3_eta[1] * f_phi3,
+                               t[2] - g3_theta[2] * f_theta3 - (1.0f - g3_eta[2]) * f_phi3};
     struct distribution_map map;
     float tau_dist[DISTRIBUTION_NMOTOR] = {0.0f, 0.0f, 0.0f, 0.0f};
-    if (distribution_build(jac, &map)) {
+    if (distribution_prepare(geom, false, &map)) {
         distribution_apply(&map, t_motors, 0.0f, tau_dist);
     }
 
@@ -438,9 +445,12 @@ static float drive(const struct ctl *ctl, const struct kin_jacobians *jac, const
     float scale = 1.0f;
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         /* The motor also overcomes its own gear's friction. */
-        tau[k] = tau_dist[k] - actuator_friction_nm(act, k, rate[k]);
-        actuator_duty_affine(act, k, rate[k], &gain[k], &offset[k]);
-        const float tau_max = (k & 1u) ? act->steer_torque_max_nm : act->drive_torque_max_nm;
+        tau[k] =
+            tau_dist[k] - actuator_friction_of(mot->viscous_nm_s[k], mot->coulomb_nm[k], rate[k]);
+        /* actuator_duty_affine() with its constants derived once */
+        gain[k] = mot->duty_per_nm[k];
+        offset[k] = mot->kt_n_v_s[k] * rate[k] * mot->inv_bus_1_v;
+        const float tau_max = mot->torque_max_nm[k];
         const float mag = fmath_absf(tau[k]);
         if (mag * scale > tau_max) {
             scale = tau_max / mag;
@@ -488,13 +498,9 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     } else if (ctl->mode == CTL_MODE_HOMING && ctl->homing_phase < 2u) {
         homing_swivel(ctl, tau, outputs->duty);
     } else {
-        float rates[ROBOT_NCHAIN][3];
-        kin_inverse(&cfg->model, &ctl->est.trig, ctl->est.nu, rates);
-        /* Each chain's inverse Jacobian, once for the law and the drive. */
-        struct kin_jacobians jac;
-        kin_jacobians_build(&cfg->model, &ctl->est.trig, &jac);
-        control_law(ctl, &jac, rates, t);
-        scale = drive(ctl, &jac, t, tau, outputs->duty);
+        /* The estimator's geometry and joint rates serve the law and the drive. */
+        control_law(ctl, t);
+        scale = drive(ctl, t, tau, outputs->duty);
         if (scale < 1.0f) {
             status |= CTL_STATUS_SATURATED;
         }

@@ -121,6 +121,7 @@ struct ctl_gains {
 struct ctl_config {
     struct robot_model model; /**< the controller's model (full or platform only) */
     struct actuator_params act;
+    struct actuator_model motor; /**< derived from act */
     struct estimator_config est;
     struct ctl_gains gains;
     struct trajectory_limits velocity_limits;

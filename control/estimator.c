@@ -97,6 +97,9 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
     }
     kin_trig_from_phi(&est->trig, est->phi_rad);
     for (int a = 0; a < 3; a++) {
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            est->chain_rates[i][a] = 0.0f;
+        }
         est->nu[a] = 0.0f;
         est->pose[a] = pose[a];
         est->pose_carry[a] = 0.0f;
@@ -162,6 +165,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         est->phi_rad[i] = steer_angle(est, config, i);
     }
     kin_trig_from_phi(&est->trig, est->phi_rad);
+    kin_geometry_build(model, &est->trig, &est->geom);
 
     const float theta_dot[ROBOT_NCHAIN] = {est->joint_rate_rad_s[ACTUATOR_DRIVE1],
                                            est->joint_rate_rad_s[ACTUATOR_DRIVE2],
@@ -176,9 +180,10 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
      */
     const unsigned n_homed = (unsigned)est->steer_homed[0] + (unsigned)est->steer_homed[1] +
                              (unsigned)est->steer_homed[2];
-    kin_ls_prepare(model, &est->trig, config->steer_weight, n_homed == 2u ? est->steer_homed : NULL,
+    kin_ls_prepare(model, &est->geom, config->steer_weight, n_homed == 2u ? est->steer_homed : NULL,
                    &ls);
-    est->valid = kin_ls_solve(&ls, theta_dot, phi_dot, est->nu, &est->residual_m_s);
+    est->valid =
+        kin_ls_solve(&ls, theta_dot, phi_dot, est->nu, &est->residual_m_s, est->chain_rates);
 
     /*
      * Odometry from the exact count increments (no observer lag): the same
@@ -190,7 +195,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
     const float d_phi[ROBOT_NCHAIN] = {step_rad[ACTUATOR_STEER1], step_rad[ACTUATOR_STEER2],
                                        step_rad[ACTUATOR_STEER3]};
     float disp[3];
-    if (kin_ls_solve(&ls, d_theta, d_phi, disp, NULL)) {
+    if (kin_ls_solve(&ls, d_theta, d_phi, disp, NULL, NULL)) {
         float s, c;
         fmath_sincosf(est->pose[2] + 0.5f * disp[2], &s, &c);
         fmath_accumulate(&est->pose[0], &est->pose_carry[0], c * disp[0] - s * disp[1]);

@@ -12,25 +12,28 @@ static float det3(const float r0[3], const float r1[3], const float r2[3])
 
 bool distribution_build(const struct kin_jacobians *jac, struct distribution_map *map)
 {
+    return distribution_prepare(&jac->geom, true, map);
+}
+
+bool distribution_prepare(const struct kin_geometry *geom, bool with_null_dir,
+                          struct distribution_map *map)
+{
+    /* Rows: theta and phi (= e_z - eta) of chains 1 and 2. */
     for (unsigned chain = 0; chain < 2; chain++) {
-        const float(*g_inv)[3] = jac->g_inv[chain];
+        const float *eta = geom->g_eta[chain];
         for (int col = 0; col < 3; col++) {
-            map->g_a[2 * chain][col] = g_inv[KIN_THETA][col];
-            map->g_a[2 * chain + 1][col] = g_inv[KIN_PHI][col];
+            map->g_a[2 * chain][col] = geom->g_theta[chain][col];
         }
+        map->g_a[2 * chain + 1][0] = -eta[0];
+        map->g_a[2 * chain + 1][1] = -eta[1];
+        map->g_a[2 * chain + 1][2] = 1.0f - eta[2];
     }
-    float gram[3][3];
-    for (int a = 0; a < 3; a++) {
-        for (int b = a; b < 3; b++) {
-            float sum = 0.0f;
-            for (int k = 0; k < DISTRIBUTION_NMOTOR; k++) {
-                sum += map->g_a[k][a] * map->g_a[k][b];
-            }
-            gram[a][b] = sum;
-        }
-    }
-    if (!mat3_sym_inverse(gram, map->gram_inv)) {
+    map->has_null_dir = false;
+    if (!sym3_inverse(geom->driven_gram, map->gram_inv)) {
         return false;
+    }
+    if (!with_null_dir) {
+        return true;
     }
     /*
      * n is orthogonal to the three columns of G_a: the 4-D generalized cross
@@ -51,6 +54,7 @@ bool distribution_build(const struct kin_jacobians *jac, struct distribution_map
     for (int i = 0; i < DISTRIBUTION_NMOTOR; i++) {
         map->null_dir[i] = n[i] * k;
     }
+    map->has_null_dir = true;
     return true;
 }
 
@@ -58,8 +62,13 @@ void distribution_apply(const struct distribution_map *map, const float t[3], fl
                         float tau_nm[DISTRIBUTION_NMOTOR])
 {
     float y[3];
-    mat3_mul_vec(map->gram_inv, t, y);
+    sym3_mul_vec(map->gram_inv, t, y);
     for (int k = 0; k < DISTRIBUTION_NMOTOR; k++) {
-        tau_nm[k] = vec3_dot(map->g_a[k], y) + null_coeff_nm * map->null_dir[k];
+        tau_nm[k] = vec3_dot(map->g_a[k], y);
+    }
+    if (null_coeff_nm != 0.0f && map->has_null_dir) {
+        for (int k = 0; k < DISTRIBUTION_NMOTOR; k++) {
+            tau_nm[k] += null_coeff_nm * map->null_dir[k];
+        }
     }
 }

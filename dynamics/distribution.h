@@ -18,6 +18,7 @@
 #include <stdbool.h>
 
 #include "kinematics.h"
+#include "mat3.h"
 #include "robot.h"
 
 #define DISTRIBUTION_NMOTOR 4
@@ -33,21 +34,34 @@ enum distribution_motor {
 /** The actuation map at one configuration. */
 struct distribution_map {
     float g_a[DISTRIBUTION_NMOTOR][3];   /**< joint rate of each motor per unit nu */
-    float gram_inv[3][3];                /**< (G_a^T G_a)^-1 */
-    float null_dir[DISTRIBUTION_NMOTOR]; /**< unit vector n with G_a^T n = 0 */
+    float gram_inv[SYM3_N];              /**< (G_a^T G_a)^-1, packed (mat3.h) */
+    float null_dir[DISTRIBUTION_NMOTOR]; /**< unit vector n with G_a^T n = 0 (if prepared) */
+    bool has_null_dir;                   /**< null_dir was computed */
 };
 
 /**
- * Build the map from the chains' inverse Jacobians @p jac (kin_jacobians_build()).
+ * Build the map from the chains' inverse Jacobians @p jac (kin_jacobians_build()),
+ * null direction included.
  * @return false for non-finite input (the map is then unusable).
  * Context: ISR-safe.
  */
 bool distribution_build(const struct kin_jacobians *jac, struct distribution_map *map);
 
 /**
+ * Build the map at the configuration @p geom (kin_geometry_build()); its Gram
+ * matrix is the geometry's sum over the driven chains. The null direction
+ * (four 3x3 determinants) only if @p with_null_dir: distribution_apply() needs
+ * it for a non-zero null coefficient only.
+ * @return false for non-finite input. Context: ISR-safe.
+ */
+bool distribution_prepare(const struct kin_geometry *geom, bool with_null_dir,
+                          struct distribution_map *map);
+
+/**
  * tau = G_a (G_a^T G_a)^-1 t + null_coeff_nm * n.
  * @param t             operational force (N, N, N m)
- * @param null_coeff_nm internal-force component along n (N m); 0 = minimum norm
+ * @param null_coeff_nm internal-force component along n (N m); 0 = minimum norm;
+ *                      non-zero needs a map with its null direction
  * @param tau_nm        joint torques in distribution_motor order
  * Context: ISR-safe.
  */

@@ -2,42 +2,29 @@
 
 #include "mat3.h"
 
-/* Adds k * row row^T to the upper triangle of i_uu. */
-static void add_outer(float i_uu[3][3], float k, const float row[3])
-{
-    for (int a = 0; a < 3; a++) {
-        const float ka = k * row[a];
-        for (int b = a; b < 3; b++) {
-            i_uu[a][b] += ka * row[b];
-        }
-    }
-}
-
 void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *jac,
                   const float nu[3], const float rates[ROBOT_NCHAIN][3], struct dyn_terms *terms)
 {
+    dyn_evaluate_geometry(model, &jac->geom, nu, rates, terms);
+}
+
+void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geometry *geom,
+                           const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                           struct dyn_terms *terms)
+{
     const float m_p = model->m_platform_kg;
-    float(*i_uu)[3] = terms->i_uu;
-    for (int a = 0; a < 3; a++) {
-        for (int b = 0; b < 3; b++) {
-            i_uu[a][b] = 0.0f;
-        }
-    }
-    i_uu[0][0] = m_p;
-    i_uu[1][1] = m_p;
-    i_uu[2][2] = model->i_platform_z_kgm2;
+    float i_uu[SYM3_N] = {m_p, 0.0f, 0.0f, m_p, 0.0f, model->i_platform_z_kgm2};
     /* The platform's acceleration in body components carries w x v. */
-    terms->h[0] = -m_p * nu[2] * nu[1];
-    terms->h[1] = m_p * nu[2] * nu[0];
-    terms->h[2] = 0.0f;
+    float h[3] = {-m_p * nu[2] * nu[1], m_p * nu[2] * nu[0], 0.0f};
 
     if (model->wheel_dynamics) {
+        /* sum_i I_eta g_eta g_eta^T + I_theta g_theta g_theta^T + I_phi g_phi g_phi^T */
+        const struct kin_grams *g = &geom->all;
+        for (int k = 0; k < SYM3_N; k++) {
+            i_uu[k] += model->i_eta_kgm2 * g->eta[k] + model->i_theta_kgm2 * g->theta[k] +
+                       model->i_phi_kgm2 * g->phi[k];
+        }
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-            const float(*g_inv)[3] = jac->g_inv[i];
-            add_outer(i_uu, model->i_eta_kgm2, g_inv[KIN_ETA]);
-            add_outer(i_uu, model->i_theta_kgm2, g_inv[KIN_THETA]);
-            add_outer(i_uu, model->i_phi_kgm2, g_inv[KIN_PHI]);
-
             /*
              * Velocity-product joint accelerations (dG_inv/dphi phi_dot) nu,
              * as in kin_inverse_accel(), times the chain's constant joint
@@ -56,15 +43,25 @@ void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *j
             const float q_theta =
                 model->i_theta_kgm2 * theta_acc + model->m_link_r_p_kgm2 * eta_dot * eta_dot;
             const float q_phi = -model->i_phi_kgm2 * eta_acc;
+            /* g_phi = e_z - g_eta */
+            const float *g_eta = geom->g_eta[i];
+            const float *g_theta = geom->g_theta[i];
+            const float q_eta_phi = q_eta - q_phi;
             for (int a = 0; a < 3; a++) {
-                terms->h[a] += g_inv[KIN_ETA][a] * q_eta + g_inv[KIN_THETA][a] * q_theta +
-                               g_inv[KIN_PHI][a] * q_phi;
+                h[a] += g_eta[a] * q_eta_phi + g_theta[a] * q_theta;
             }
+            h[2] += q_phi;
         }
     }
-    i_uu[1][0] = i_uu[0][1];
-    i_uu[2][0] = i_uu[0][2];
-    i_uu[2][1] = i_uu[1][2];
+    const float full[3][3] = {{i_uu[SYM3_00], i_uu[SYM3_01], i_uu[SYM3_02]},
+                              {i_uu[SYM3_01], i_uu[SYM3_11], i_uu[SYM3_12]},
+                              {i_uu[SYM3_02], i_uu[SYM3_12], i_uu[SYM3_22]}};
+    for (int a = 0; a < 3; a++) {
+        for (int b = 0; b < 3; b++) {
+            terms->i_uu[a][b] = full[a][b];
+        }
+        terms->h[a] = h[a];
+    }
 }
 
 void dyn_force(const struct dyn_terms *terms, const float nu_dot[3], float t[3])

@@ -30,6 +30,15 @@ struct dyn_terms {
 void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *jac,
                   const float nu[3], const float rates[ROBOT_NCHAIN][3], struct dyn_terms *terms);
 
+/**
+ * dyn_evaluate() at the configuration @p geom (kin_geometry_build()): the
+ * control step's route, which shares the geometry with the estimator and
+ * the distribution. Context: ISR-safe.
+ */
+void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geometry *geom,
+                           const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                           struct dyn_terms *terms);
+
 /** T = I_uu nu_dot + h. Context: ISR-safe. */
 void dyn_force(const struct dyn_terms *terms, const float nu_dot[3], float t[3]);
 

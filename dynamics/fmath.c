@@ -29,7 +29,6 @@ union fmath_bits {
 };
 
 #define FMATH_SIGN_MASK 0x80000000u
-#define FMATH_EXP_MASK  0x7F800000u
 #define FMATH_INF_BITS  0x7F800000u
 
 static inline uint32_t bits_of(float x)
@@ -112,50 +111,6 @@ static inline float float_of(uint32_t u)
 #define FMATH_HYPOT_UNDO_DOWN 0x1p80f
 #define FMATH_HYPOT_UP        0x1p100f
 #define FMATH_HYPOT_UNDO_UP   0x1p-100f
-
-float fmath_absf(float x)
-{
-    return __builtin_fabsf(x);
-}
-
-float fmath_minf(float a, float b)
-{
-    if (a != a) {
-        return a;
-    }
-    return (a < b) ? a : b; /* b is NaN: a < b is false, NaN returned */
-}
-
-float fmath_maxf(float a, float b)
-{
-    if (a != a) {
-        return a;
-    }
-    return (a > b) ? a : b;
-}
-
-float fmath_clampf(float x, float lo, float hi)
-{
-    /* Written so that a NaN x fails both tests and comes out unchanged. */
-    if (x < lo) {
-        return lo;
-    }
-    if (x > hi) {
-        return hi;
-    }
-    return x;
-}
-
-bool fmath_isfinitef(float x)
-{
-    return (bits_of(x) & FMATH_EXP_MASK) != FMATH_EXP_MASK;
-}
-
-float fmath_sqrtf(float x)
-{
-    /* vsqrt.f32 / sqrtss: correctly rounded, NaN for x < 0. */
-    return __builtin_sqrtf(x);
-}
 
 /* Writes x - k*pi/2 as r + r_lo (|r| <= 0.8, |r_lo| about half an ulp of
  * r) and returns k mod 4. Inside the domain the roundings are k * PIO2_3
@@ -394,13 +349,4 @@ float fmath_tanhf(float x)
         t = 1.0f; /* tanh(9) = 1 - 3e-8, below half an ulp of 1 */
     }
     return x < 0.0f ? -t : t;
-}
-
-void fmath_accumulate(float *sum, float *carry, float x)
-{
-    /* Kahan: carry holds what the last addition rounded away (negated). */
-    const float y = x - *carry;
-    const float t = *sum + y;
-    *carry = (t - *sum) - y;
-    *sum = t;
 }

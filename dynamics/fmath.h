@@ -19,37 +19,78 @@
 #define FMATH_H
 
 #include <stdbool.h>
+#include <stdint.h>
+
+/* The exact one-liners below are inline: the control step calls them in
+ * its inner loops, where a call costs more than the operation. */
 
 /* Absolute value.
  * x: any float. Returns |x|, clearing the sign of -0 and of NaN. Exact.
  * ISR-safe. */
-float fmath_absf(float x);
+static inline float fmath_absf(float x)
+{
+    return __builtin_fabsf(x);
+}
 
 /* Smaller of a and b.
  * a, b: any float. Returns the smaller; NaN if either is NaN; for equal
  * arguments (including -0 and +0) returns b. Exact. ISR-safe. */
-float fmath_minf(float a, float b);
+static inline float fmath_minf(float a, float b)
+{
+    if (a != a) {
+        return a;
+    }
+    return (a < b) ? a : b; /* b is NaN: a < b is false, NaN returned */
+}
 
 /* Larger of a and b.
  * a, b: any float. Returns the larger; NaN if either is NaN; for equal
  * arguments (including -0 and +0) returns b. Exact. ISR-safe. */
-float fmath_maxf(float a, float b);
+static inline float fmath_maxf(float a, float b)
+{
+    if (a != a) {
+        return a;
+    }
+    return (a > b) ? a : b;
+}
 
 /* x limited to [lo, hi].
  * x: any float; lo, hi: bounds, lo <= hi required (not checked).
  * Returns lo if x < lo, hi if x > hi, else x; a NaN x is returned as NaN.
  * Exact. ISR-safe. */
-float fmath_clampf(float x, float lo, float hi);
+static inline float fmath_clampf(float x, float lo, float hi)
+{
+    /* Written so that a NaN x fails both tests and comes out unchanged. */
+    if (x < lo) {
+        return lo;
+    }
+    if (x > hi) {
+        return hi;
+    }
+    return x;
+}
 
 /* Whether x is neither infinite nor NaN.
  * x: any float. Tests the exponent bits, so it holds whatever the
  * floating-point options. ISR-safe. */
-bool fmath_isfinitef(float x);
+static inline bool fmath_isfinitef(float x)
+{
+    union {
+        float f;
+        uint32_t u;
+    } b; /* C11 defines reading the other member (6.5.2.3, footnote 95) */
+    b.f = x;
+    return (b.u & 0x7F800000u) != 0x7F800000u;
+}
 
 /* Square root.
  * x: any float. Returns sqrt(x) correctly rounded (one vsqrt.f32 / sqrtss),
- * -0 for -0, +Inf for +Inf, NaN for x < 0 and for NaN. ISR-safe. */
-float fmath_sqrtf(float x);
+ * -0 for -0, +Inf for +Inf, NaN for x < 0 and for NaN; needs
+ * -fno-math-errno (the Makefile's FPFLAGS), or it may call libm. ISR-safe. */
+static inline float fmath_sqrtf(float x)
+{
+    return __builtin_sqrtf(x);
+}
 
 /* Sine and cosine of one angle, sharing the range reduction.
  * x_rad: angle [rad]. sin_out, cos_out: where the results go, not NULL.
@@ -116,6 +157,13 @@ float fmath_tanhf(float x);
  * a large total (an odometry position, a heading) does not drift by half an
  * ulp a step. Needs -ffp-contract=off and no reassociation. Context: ISR-safe.
  */
-void fmath_accumulate(float *sum, float *carry, float x);
+static inline void fmath_accumulate(float *sum, float *carry, float x)
+{
+    /* Kahan: carry holds what the last addition rounded away (negated). */
+    const float y = x - *carry;
+    const float t = *sum + y;
+    *carry = (t - *sum) - y;
+    *sum = t;
+}
 
 #endif /* FMATH_H */

@@ -60,8 +60,9 @@ void kin_forward_jacobian_dphi(const struct robot_model *model, const struct kin
     }
 }
 
-void kin_inverse_jacobian(const struct robot_model *model, const struct kin_trig *trig,
-                          unsigned chain, float g_inv[3][3])
+/* Chain @p chain's eta and theta rows of G_inv; its phi row is (0, 0, 1) - eta. */
+static void chain_rows(const struct robot_model *model, const struct kin_trig *trig, unsigned chain,
+                       float eta[3], float theta[3])
 {
     const float s = trig->sin_phi[chain];
     const float c = trig->cos_phi[chain];
@@ -70,17 +71,28 @@ void kin_inverse_jacobian(const struct robot_model *model, const struct kin_trig
     const float inv_d = model->inv_d_1_m;
     const float inv_r = model->inv_r_1_m;
     /* eta_dot = n . v_A / d */
-    g_inv[KIN_ETA][0] = -s * inv_d;
-    g_inv[KIN_ETA][1] = -c * inv_d;
-    g_inv[KIN_ETA][2] = (s * ay - c * ax) * inv_d;
+    eta[0] = -s * inv_d;
+    eta[1] = -c * inv_d;
+    eta[2] = (s * ay - c * ax) * inv_d;
     /* theta_dot = e . v_A / r */
-    g_inv[KIN_THETA][0] = c * inv_r;
-    g_inv[KIN_THETA][1] = -s * inv_r;
-    g_inv[KIN_THETA][2] = -(c * ay + s * ax) * inv_r;
-    /* phi_dot = w - eta_dot */
-    g_inv[KIN_PHI][0] = -g_inv[KIN_ETA][0];
-    g_inv[KIN_PHI][1] = -g_inv[KIN_ETA][1];
-    g_inv[KIN_PHI][2] = 1.0f - g_inv[KIN_ETA][2];
+    theta[0] = c * inv_r;
+    theta[1] = -s * inv_r;
+    theta[2] = -(c * ay + s * ax) * inv_r;
+}
+
+/* phi_dot = w - eta_dot */
+static void phi_row(const float eta[3], float phi[3])
+{
+    phi[0] = -eta[0];
+    phi[1] = -eta[1];
+    phi[2] = 1.0f - eta[2];
+}
+
+void kin_inverse_jacobian(const struct robot_model *model, const struct kin_trig *trig,
+                          unsigned chain, float g_inv[3][3])
+{
+    chain_rows(model, trig, chain, g_inv[KIN_ETA], g_inv[KIN_THETA]);
+    phi_row(g_inv[KIN_ETA], g_inv[KIN_PHI]);
 }
 
 void kin_inverse_jacobian_dphi(const struct robot_model *model, const struct kin_trig *trig,
@@ -103,11 +115,94 @@ void kin_inverse_jacobian_dphi(const struct robot_model *model, const struct kin
     }
 }
 
+/* The packed outer product v v^T. */
+static inline void outer(const float v[3], float out[SYM3_N])
+{
+    out[SYM3_00] = v[0] * v[0];
+    out[SYM3_01] = v[0] * v[1];
+    out[SYM3_02] = v[0] * v[2];
+    out[SYM3_11] = v[1] * v[1];
+    out[SYM3_12] = v[1] * v[2];
+    out[SYM3_22] = v[2] * v[2];
+}
+
+/* Outer products of one chain's rows; g_phi's first two entries are -g_eta's. */
+static inline void chain_grams(const float eta[3], const float theta[3], struct kin_grams *g)
+{
+    outer(eta, g->eta);
+    outer(theta, g->theta);
+    const float phi2 = 1.0f - eta[2];
+    g->phi[SYM3_00] = g->eta[SYM3_00];
+    g->phi[SYM3_01] = g->eta[SYM3_01];
+    g->phi[SYM3_02] = -eta[0] * phi2;
+    g->phi[SYM3_11] = g->eta[SYM3_11];
+    g->phi[SYM3_12] = -eta[1] * phi2;
+    g->phi[SYM3_22] = phi2 * phi2;
+}
+
+/* sum += g, entry by entry. */
+static inline void grams_add(struct kin_grams *sum, const struct kin_grams *g)
+{
+    for (int k = 0; k < SYM3_N; k++) {
+        sum->eta[k] += g->eta[k];
+        sum->theta[k] += g->theta[k];
+        sum->phi[k] += g->phi[k];
+    }
+}
+
+void kin_geometry_build(const struct robot_model *model, const struct kin_trig *trig,
+                        struct kin_geometry *geom)
+{
+    float eta[ROBOT_NCHAIN][3], theta[ROBOT_NCHAIN][3];
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        chain_rows(model, trig, i, eta[i], theta[i]);
+    }
+    struct kin_grams sum, g;
+    chain_grams(eta[0], theta[0], &sum);
+    chain_grams(eta[1], theta[1], &g);
+    grams_add(&sum, &g);
+    /* G_a^T G_a: the theta and phi rows of the two driven chains */
+    for (int k = 0; k < SYM3_N; k++) {
+        geom->driven_gram[k] = sum.theta[k] + sum.phi[k];
+    }
+    chain_grams(eta[2], theta[2], &g);
+    grams_add(&sum, &g);
+    /* Element by element: a struct copy would be a call to memcpy. */
+    for (int k = 0; k < SYM3_N; k++) {
+        geom->all.eta[k] = sum.eta[k];
+        geom->all.theta[k] = sum.theta[k];
+        geom->all.phi[k] = sum.phi[k];
+    }
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        for (int a = 0; a < 3; a++) {
+            geom->g_eta[i][a] = eta[i][a];
+            geom->g_theta[i][a] = theta[i][a];
+        }
+    }
+}
+
+void kin_geometry_rates(const struct kin_geometry *geom, const float nu[3],
+                        float rates[ROBOT_NCHAIN][3])
+{
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        const float eta_dot = vec3_dot(geom->g_eta[i], nu);
+        rates[i][KIN_ETA] = eta_dot;
+        rates[i][KIN_THETA] = vec3_dot(geom->g_theta[i], nu);
+        rates[i][KIN_PHI] = nu[2] - eta_dot;
+    }
+}
+
 void kin_jacobians_build(const struct robot_model *model, const struct kin_trig *trig,
                          struct kin_jacobians *jac)
 {
+    kin_geometry_build(model, trig, &jac->geom);
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        kin_inverse_jacobian(model, trig, i, jac->g_inv[i]);
+        float(*g_inv)[3] = jac->g_inv[i];
+        for (int a = 0; a < 3; a++) {
+            g_inv[KIN_ETA][a] = jac->geom.g_eta[i][a];
+            g_inv[KIN_THETA][a] = jac->geom.g_theta[i][a];
+        }
+        phi_row(g_inv[KIN_ETA], g_inv[KIN_PHI]);
     }
 }
 
@@ -145,87 +240,95 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
     }
 }
 
-bool kin_ls_prepare(const struct robot_model *model, const struct kin_trig *trig,
+bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *geom,
                     float steer_weight, const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls)
 {
     /*
-     * Scaled measurement rows (m/s): r theta_dot = e . v_A and
-     * d phi_dot = d w - n . v_A; the normal matrix depends on phi only.
+     * Rows r g_theta (r theta_dot = e . v_A) and steer_weight d g_phi
+     * (d phi_dot = d w - n . v_A), so the normal matrix is a weighted sum of
+     * the geometry's outer products; it depends on phi only.
      */
-    float normal[3][3];
+    const struct kin_grams *g = &geom->all;
+    struct kin_grams used;
+    if (use_chain != NULL) {
+        /* A chain left out (its steering angle unknown) contributes nothing. */
+        for (int k = 0; k < SYM3_N; k++) {
+            used.eta[k] = 0.0f;
+            used.theta[k] = 0.0f;
+            used.phi[k] = 0.0f;
+        }
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            if (use_chain[i]) {
+                struct kin_grams chain;
+                chain_grams(geom->g_eta[i], geom->g_theta[i], &chain);
+                grams_add(&used, &chain);
+            }
+        }
+        g = &used;
+    }
+    const float weighted_d = steer_weight * model->d_m;
+    ls->geom = geom;
+    ls->wheel_sq_m2 = model->r_m * model->r_m;
+    ls->steer_sq_m2 = weighted_d * weighted_d;
+    float normal[SYM3_N];
+    for (int k = 0; k < SYM3_N; k++) {
+        normal[k] = ls->wheel_sq_m2 * g->theta[k] + ls->steer_sq_m2 * g->phi[k];
+    }
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        const float s = trig->sin_phi[i];
-        const float c = trig->cos_phi[i];
-        const float ax = model->anchor_x_m[i];
-        const float ay = model->anchor_y_m[i];
-        float *wheel = ls->rows[2 * i];
-        float *steer = ls->rows[2 * i + 1];
-        wheel[0] = c;
-        wheel[1] = -s;
-        wheel[2] = -(c * ay + s * ax);
-        steer[0] = steer_weight * s;
-        steer[1] = steer_weight * c;
-        steer[2] = steer_weight * (model->d_m - (s * ay - c * ax));
-        if (use_chain != NULL && !use_chain[i]) {
-            /* A chain left out (its steering angle unknown) contributes nothing. */
-            for (int a = 0; a < 3; a++) {
-                wheel[a] = 0.0f;
-                steer[a] = 0.0f;
-            }
-        }
+        ls->use_chain[i] = use_chain == NULL || use_chain[i];
     }
-    for (int a = 0; a < 3; a++) {
-        for (int b = a; b < 3; b++) {
-            float sum = 0.0f;
-            for (unsigned k = 0; k < 2 * ROBOT_NCHAIN; k++) {
-                sum += ls->rows[k][a] * ls->rows[k][b];
-            }
-            normal[a][b] = sum;
-        }
-    }
-    ls->r_m = model->r_m;
-    ls->weighted_d_m = steer_weight * model->d_m;
-    ls->ok = mat3_sym_inverse(normal, ls->normal_inv);
+    ls->ok = sym3_inverse(normal, ls->normal_inv);
     return ls->ok;
 }
 
 bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
-                  const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s)
+                  const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s,
+                  float rates[ROBOT_NCHAIN][3])
 {
-    float meas[2 * ROBOT_NCHAIN];
-    float rhs[3];
+    const struct kin_geometry *geom = ls->geom;
+    /* rhs = sum r g_theta (r theta_dot) + w d g_phi (w d phi_dot), g_phi = e_z - g_eta */
+    float rhs[3] = {0.0f, 0.0f, 0.0f};
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        meas[2 * i] = ls->r_m * theta_dot_rad_s[i];
-        meas[2 * i + 1] = ls->weighted_d_m * phi_dot_rad_s[i];
-    }
-    for (int a = 0; a < 3; a++) {
-        float sum = 0.0f;
-        for (unsigned k = 0; k < 2 * ROBOT_NCHAIN; k++) {
-            sum += ls->rows[k][a] * meas[k];
+        if (ls->use_chain[i]) {
+            const float *eta = geom->g_eta[i];
+            const float *theta = geom->g_theta[i];
+            const float wheel = ls->wheel_sq_m2 * theta_dot_rad_s[i];
+            const float steer = ls->steer_sq_m2 * phi_dot_rad_s[i];
+            rhs[0] += theta[0] * wheel - eta[0] * steer;
+            rhs[1] += theta[1] * wheel - eta[1] * steer;
+            rhs[2] += theta[2] * wheel + (1.0f - eta[2]) * steer;
         }
-        rhs[a] = sum;
     }
     bool ok = ls->ok;
     if (ok) {
-        mat3_mul_vec(ls->normal_inv, rhs, nu);
+        sym3_mul_vec(ls->normal_inv, rhs, nu);
         ok = fmath_isfinitef(nu[0]) && fmath_isfinitef(nu[1]) && fmath_isfinitef(nu[2]);
     }
     if (!ok) {
         nu[0] = nu[1] = nu[2] = 0.0f;
-        if (residual_m_s != NULL) {
-            *residual_m_s = 0.0f;
+    }
+    if (residual_m_s == NULL && rates == NULL) {
+        return ok;
+    }
+    float fit[ROBOT_NCHAIN][3];
+    kin_geometry_rates(geom, nu, fit);
+    float sum_sq = 0.0f;
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        if (ls->use_chain[i]) {
+            const float e_wheel = theta_dot_rad_s[i] - fit[i][KIN_THETA];
+            const float e_steer = phi_dot_rad_s[i] - fit[i][KIN_PHI];
+            sum_sq += ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
         }
-        return false;
+        if (rates != NULL) {
+            for (int j = 0; j < 3; j++) {
+                rates[i][j] = ok ? fit[i][j] : 0.0f;
+            }
+        }
     }
     if (residual_m_s != NULL) {
-        float sum_sq = 0.0f;
-        for (unsigned k = 0; k < 2 * ROBOT_NCHAIN; k++) {
-            const float e = meas[k] - vec3_dot(ls->rows[k], nu);
-            sum_sq += e * e;
-        }
-        *residual_m_s = fmath_sqrtf(sum_sq);
+        *residual_m_s = ok ? fmath_sqrtf(sum_sq) : 0.0f;
     }
-    return true;
+    return ok;
 }
 
 bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig,
@@ -233,7 +336,9 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
                     const float phi_dot_rad_s[ROBOT_NCHAIN], float steer_weight, float nu[3],
                     float *residual_m_s)
 {
+    struct kin_geometry geom;
+    kin_geometry_build(model, trig, &geom);
     struct kin_ls ls;
-    kin_ls_prepare(model, trig, steer_weight, NULL, &ls);
-    return kin_ls_solve(&ls, theta_dot_rad_s, phi_dot_rad_s, nu, residual_m_s);
+    kin_ls_prepare(model, &geom, steer_weight, NULL, &ls);
+    return kin_ls_solve(&ls, theta_dot_rad_s, phi_dot_rad_s, nu, residual_m_s, NULL);
 }

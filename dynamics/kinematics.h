@@ -14,6 +14,7 @@
 
 #include <stdbool.h>
 
+#include "mat3.h"
 #include "robot.h"
 
 /** Joint index inside a chain. */
@@ -59,12 +60,45 @@ void kin_inverse_jacobian(const struct robot_model *model, const struct kin_trig
 void kin_inverse_jacobian_dphi(const struct robot_model *model, const struct kin_trig *trig,
                                unsigned chain, float dg_inv[3][3]);
 
+/** Sums of the outer products of inverse-Jacobian rows over some chains, packed (mat3.h). */
+struct kin_grams {
+    float eta[SYM3_N];   /**< sum of g_eta g_eta^T, 1/m^2 .. 1 */
+    float theta[SYM3_N]; /**< sum of g_theta g_theta^T */
+    float phi[SYM3_N];   /**< sum of g_phi g_phi^T */
+};
+
+/**
+ * Everything that depends on the steering angles alone, built once a step
+ * for the estimator's fit, the dynamics and the distribution: each chain's
+ * eta and theta rows of G_inv (its phi row is (0, 0, 1) - g_eta) and the
+ * sums of the rows' outer products, of which the fit's normal matrix, I_uu
+ * and the distribution's Gram matrix are weighted sums.
+ */
+struct kin_geometry {
+    float g_eta[ROBOT_NCHAIN][3];   /**< as kin_inverse_jacobian()'s KIN_ETA row */
+    float g_theta[ROBOT_NCHAIN][3]; /**< its KIN_THETA row */
+    struct kin_grams all;           /**< over all three chains */
+    float driven_gram[SYM3_N];      /**< G_a^T G_a: theta and phi rows of chains 1 and 2 */
+};
+
+/** Build @p geom at the steering angles of @p trig. Context: ISR-safe. */
+void kin_geometry_build(const struct robot_model *model, const struct kin_trig *trig,
+                        struct kin_geometry *geom);
+
+/**
+ * Joint rates (rates[chain][kin_joint], rad/s) of body velocity @p nu at the
+ * configuration of @p geom: kin_inverse() up to float rounding. Context: ISR-safe.
+ */
+void kin_geometry_rates(const struct kin_geometry *geom, const float nu[3],
+                        float rates[ROBOT_NCHAIN][3]);
+
 /** The three chains' inverse Jacobians at one configuration, built once a step. */
 struct kin_jacobians {
     float g_inv[ROBOT_NCHAIN][3][3];
+    struct kin_geometry geom; /**< the same rows, with their outer-product sums */
 };
 
-/** kin_inverse_jacobian() of every chain into @p jac. Context: ISR-safe. */
+/** kin_inverse_jacobian() of every chain, and the geometry, into @p jac. Context: ISR-safe. */
 void kin_jacobians_build(const struct robot_model *model, const struct kin_trig *trig,
                          struct kin_jacobians *jac);
 
@@ -114,32 +148,42 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
                     const float phi_dot_rad_s[ROBOT_NCHAIN], float steer_weight, float nu[3],
                     float *residual_m_s);
 
-/** The fit of kin_forward_ls() at one configuration, for several right-hand sides. */
+/**
+ * The fit of kin_forward_ls() at one configuration, for several right-hand
+ * sides. Its rows are r g_theta (wheel, m/s per unit of nu) and
+ * steer_weight d g_phi (steering) of each chain used, so the normal matrix
+ * is r^2 sum g_theta g_theta^T + (steer_weight d)^2 sum g_phi g_phi^T.
+ */
 struct kin_ls {
-    float rows[2 * ROBOT_NCHAIN][3]; /**< weighted measurement rows */
-    float normal_inv[3][3];
-    float r_m, weighted_d_m;
+    const struct kin_geometry *geom; /**< the rows; must outlive the fit */
+    float normal_inv[SYM3_N];
+    float wheel_sq_m2, steer_sq_m2; /**< r^2 and (steer_weight d)^2 */
+    bool use_chain[ROBOT_NCHAIN];
     bool ok; /**< false: the normal matrix was not invertible (non-finite phi) */
 };
 
 /**
- * Build the fit of kin_forward_ls() for steering angles @p trig once, so that
- * the control step solves it for the rates and for the odometry increments
- * without building the normal matrix twice.
+ * Build the fit of kin_forward_ls() at the configuration @p geom once, so
+ * that the control step solves it for the rates and for the odometry
+ * increments without building the normal matrix twice.
  * @param use_chain  NULL: all three chains; otherwise the chains to fit (a
  *                   chain whose steering angle is not yet known is left out;
  *                   two chains give four rows, enough for nu unless their
  *                   wheels are parallel and their axes on one line)
  * @return ls->ok. Context: ISR-safe.
  */
-bool kin_ls_prepare(const struct robot_model *model, const struct kin_trig *trig,
+bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *geom,
                     float steer_weight, const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls);
 
 /**
  * Solve a prepared fit; arguments and result as kin_forward_ls().
+ * @param rates  if not NULL: the joint rates of the fitted @p nu
+ *               (kin_geometry_rates(), all three chains), which the residual
+ *               is formed from; zeroed when the fit fails
  * Context: ISR-safe.
  */
 bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
-                  const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s);
+                  const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s,
+                  float rates[ROBOT_NCHAIN][3]);
 
 #endif /* OMNICASTER_KINEMATICS_H */

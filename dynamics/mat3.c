@@ -2,39 +2,42 @@
 
 #include "fmath.h"
 
-bool mat3_sym_inverse(const float a[3][3], float inv[3][3])
+bool sym3_inverse(const float a[SYM3_N], float inv[SYM3_N])
 {
-    const float c00 = a[1][1] * a[2][2] - a[1][2] * a[1][2];
-    const float c01 = a[0][2] * a[1][2] - a[0][1] * a[2][2];
-    const float c02 = a[0][1] * a[1][2] - a[0][2] * a[1][1];
-    const float det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
+    const float c00 = a[SYM3_11] * a[SYM3_22] - a[SYM3_12] * a[SYM3_12];
+    const float c01 = a[SYM3_02] * a[SYM3_12] - a[SYM3_01] * a[SYM3_22];
+    const float c02 = a[SYM3_01] * a[SYM3_12] - a[SYM3_02] * a[SYM3_11];
+    const float det = a[SYM3_00] * c00 + a[SYM3_01] * c01 + a[SYM3_02] * c02;
     if (!(det > 0.0f) || !fmath_isfinitef(det)) {
         return false;
     }
-    const float c11 = a[0][0] * a[2][2] - a[0][2] * a[0][2];
-    const float c12 = a[0][1] * a[0][2] - a[0][0] * a[1][2];
-    const float c22 = a[0][0] * a[1][1] - a[0][1] * a[0][1];
+    const float c11 = a[SYM3_00] * a[SYM3_22] - a[SYM3_02] * a[SYM3_02];
+    const float c12 = a[SYM3_01] * a[SYM3_02] - a[SYM3_00] * a[SYM3_12];
+    const float c22 = a[SYM3_00] * a[SYM3_11] - a[SYM3_01] * a[SYM3_01];
     const float k = 1.0f / det;
-    inv[0][0] = c00 * k;
-    inv[0][1] = c01 * k;
-    inv[0][2] = c02 * k;
-    inv[1][0] = inv[0][1];
-    inv[1][1] = c11 * k;
-    inv[1][2] = c12 * k;
-    inv[2][0] = inv[0][2];
-    inv[2][1] = inv[1][2];
-    inv[2][2] = c22 * k;
+    inv[SYM3_00] = c00 * k;
+    inv[SYM3_01] = c01 * k;
+    inv[SYM3_02] = c02 * k;
+    inv[SYM3_11] = c11 * k;
+    inv[SYM3_12] = c12 * k;
+    inv[SYM3_22] = c22 * k;
     return true;
 }
 
-void mat3_mul_vec(const float a[3][3], const float v[3], float out[3])
+bool mat3_sym_inverse(const float a[3][3], float inv[3][3])
 {
-    for (int i = 0; i < 3; i++) {
-        out[i] = a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2];
+    const float packed[SYM3_N] = {a[0][0], a[0][1], a[0][2], a[1][1], a[1][2], a[2][2]};
+    float p[SYM3_N];
+    if (!sym3_inverse(packed, p)) {
+        return false;
     }
-}
-
-float vec3_dot(const float a[3], const float b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    const float full[3][3] = {{p[SYM3_00], p[SYM3_01], p[SYM3_02]},
+                              {p[SYM3_01], p[SYM3_11], p[SYM3_12]},
+                              {p[SYM3_02], p[SYM3_12], p[SYM3_22]}};
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            inv[i][j] = full[i][j];
+        }
+    }
+    return true;
 }
