@@ -126,6 +126,7 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         for (int a = 0; a < 3; a++) {
             ctl->path.start[a] = ctl->est.pose[a];
         }
+        trajectory_prepare(&ctl->path);
         ctl->path_time_s = 0.0f;
         ctl->path_time_carry = 0.0f;
         ctl->path_rate = 1.0f;
@@ -378,14 +379,15 @@ static void control_law(const struct ctl *ctl, float t[3])
     const struct ctl_gains *g = &ctl->config->gains;
     const float *pose = ctl->est.pose;
     const float *nu = ctl->est.nu;
-    float s, c;
-    fmath_sincosf(pose[2], &s, &c);
+    const float s = ctl->est.sin_heading;
+    const float c = ctl->est.cos_heading;
 
     float ex = ctl->ref.pose[0] - pose[0];
     float ey = ctl->ref.pose[1] - pose[1];
-    const float e_norm = fmath_hypotf(ex, ey);
-    if (e_norm > g->pos_error_max_m) {
-        const float k = g->pos_error_max_m / e_norm;
+    /* Compared squared: the root only when the error is limited. */
+    const float e_sq = ex * ex + ey * ey;
+    if (e_sq > g->pos_error_max_m * g->pos_error_max_m) {
+        const float k = g->pos_error_max_m / fmath_sqrtf(e_sq);
         ex *= k;
         ey *= k;
     }

@@ -105,6 +105,7 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
         est->pose_carry[a] = 0.0f;
     }
     est->pose[2] = fmath_wrap_pi(pose[2]);
+    fmath_sincosf(est->pose[2], &est->sin_heading, &est->cos_heading);
     est->residual_m_s = 0.0f;
     est->valid = true;
 }
@@ -206,6 +207,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
             /* A whole turn is removed; the compensation stays with the fraction. */
             est->pose[2] = wrapped;
         }
+        fmath_sincosf(est->pose[2], &est->sin_heading, &est->cos_heading);
     } else {
         est->valid = false;
     }

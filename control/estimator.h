@@ -55,12 +55,13 @@ struct estimator {
     bool steer_homed[ROBOT_NCHAIN];
     float phi_rad[ROBOT_NCHAIN]; /**< absolute steering angles, [-pi, pi) */
     float joint_rate_rad_s[ACTUATOR_NJOINT];
-    float nu[3];              /**< body velocity (m/s, m/s, rad/s) */
-    float residual_m_s;       /**< least-squares residual, slip measure */
-    float pose[3];            /**< world X (m), Y (m), heading beta (rad, [-pi, pi)) */
-    float pose_carry[3];      /**< Kahan compensation of the pose sums (fmath_accumulate) */
-    struct kin_trig trig;     /**< of phi_rad, for the rest of the step */
-    struct kin_geometry geom; /**< of phi_rad (set by estimator_update()) */
+    float nu[3];                    /**< body velocity (m/s, m/s, rad/s) */
+    float residual_m_s;             /**< least-squares residual, slip measure */
+    float pose[3];                  /**< world X (m), Y (m), heading beta (rad, [-pi, pi)) */
+    float pose_carry[3];            /**< Kahan compensation of the pose sums (fmath_accumulate) */
+    float sin_heading, cos_heading; /**< of pose[2] */
+    struct kin_trig trig;           /**< of phi_rad, for the rest of the step */
+    struct kin_geometry geom;       /**< of phi_rad (set by estimator_update()) */
     float chain_rates[ROBOT_NCHAIN][3]; /**< joint rates of nu (kin_geometry_rates()) */
     bool valid;                         /**< false when the fit failed (non-finite) */
 };

@@ -19,6 +19,12 @@ void trajectory_paper(struct trajectory_path *path, enum trajectory_kind kind, c
     for (int a = 0; a < 3; a++) {
         path->start[a] = start[a];
     }
+    trajectory_prepare(path);
+}
+
+void trajectory_prepare(struct trajectory_path *path)
+{
+    fmath_sincosf(path->start[2], &path->start_sin, &path->start_cos);
 }
 
 void trajectory_eval(const struct trajectory_path *path, float tau_s,
@@ -45,8 +51,8 @@ void trajectory_eval(const struct trajectory_path *path, float tau_s,
     const float acc[2] = {ddp[0] * s_dot * s_dot + dp[0] * s_ddot,
                           ddp[1] * s_dot * s_dot + dp[1] * s_ddot};
 
-    float sin_b, cos_b;
-    fmath_sincosf(path->start[2], &sin_b, &cos_b);
+    const float sin_b = path->start_sin;
+    const float cos_b = path->start_cos;
     point->pose[0] = path->start[0] + cos_b * p[0] - sin_b * p[1];
     point->pose[1] = path->start[1] + sin_b * p[0] + cos_b * p[1];
     point->pose[2] = path->start[2] + s;

@@ -28,7 +28,14 @@ struct trajectory_path {
     float semi_y_m; /**< R for the circle, B for the ellipse */
     float period_s; /**< duration of the lap */
     float start[3]; /**< world pose at s = 0 (the path is rotated with the start heading) */
+    float start_sin, start_cos; /**< of start[2], set by trajectory_prepare() */
 };
+
+/**
+ * Derive the path's cached values from its fields; call it after setting them
+ * and before trajectory_eval() (trajectory_paper() does). Context: any.
+ */
+void trajectory_prepare(struct trajectory_path *path);
 
 /**
  * The paper's circle: R 5 m, 60 s, or ellipse: 3 m x 1 m, 30 s, from @p start.

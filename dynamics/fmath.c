@@ -153,7 +153,9 @@ static float cos_poly(float r, float r_lo)
            (r * r_lo + r2 * (0.5f - r2 * (FMATH_COS_C1 + r2 * (FMATH_COS_C2 + r2 * FMATH_COS_C3))));
 }
 
-void fmath_sincosf(float x_rad, float *sin_out, float *cos_out)
+/* The body of fmath_sincosf(), inline so that fmath_sincosf_n() loads its
+ * constants once for several angles. */
+static inline void sincos_inline(float x_rad, float *sin_out, float *cos_out)
 {
     if (x_rad == 0.0f) {
         /* sin(-0) is -0, but the polynomial adds a +0 term to it. */
@@ -179,6 +181,18 @@ void fmath_sincosf(float x_rad, float *sin_out, float *cos_out)
     }
     *sin_out = sin_v;
     *cos_out = cos_v;
+}
+
+void fmath_sincosf(float x_rad, float *sin_out, float *cos_out)
+{
+    sincos_inline(x_rad, sin_out, cos_out);
+}
+
+void fmath_sincosf3(const float x_rad[3], float sin_out[3], float cos_out[3])
+{
+    for (int i = 0; i < 3; i++) {
+        sincos_inline(x_rad[i], &sin_out[i], &cos_out[i]);
+    }
 }
 
 float fmath_sinf(float x_rad)

@@ -106,6 +106,11 @@ static inline float fmath_sqrtf(float x)
  * loops. ISR-safe. */
 void fmath_sincosf(float x_rad, float *sin_out, float *cos_out);
 
+/* fmath_sincosf() of three angles, bit for bit, in one call (the constants
+ * are loaded once). x_rad, sin_out, cos_out: three each, not aliased.
+ * ISR-safe. */
+void fmath_sincosf3(const float x_rad[3], float sin_out[3], float cos_out[3]);
+
 /* Sine. Same domain, error and special cases as fmath_sincosf, and the
  * same bits as its sin_out. x_rad: angle [rad]. ISR-safe. */
 float fmath_sinf(float x_rad);

@@ -16,9 +16,7 @@
 
 void kin_trig_from_phi(struct kin_trig *trig, const float phi_rad[ROBOT_NCHAIN])
 {
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        fmath_sincosf(phi_rad[i], &trig->sin_phi[i], &trig->cos_phi[i]);
-    }
+    fmath_sincosf3(phi_rad, trig->sin_phi, trig->cos_phi);
 }
 
 void kin_forward_jacobian(const struct robot_model *model, const struct kin_trig *trig,
@@ -314,11 +312,11 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
     kin_geometry_rates(geom, nu, fit);
     float sum_sq = 0.0f;
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        if (ls->use_chain[i]) {
-            const float e_wheel = theta_dot_rad_s[i] - fit[i][KIN_THETA];
-            const float e_steer = phi_dot_rad_s[i] - fit[i][KIN_PHI];
-            sum_sq += ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
-        }
+        /* A chain left out of the fit has zero rows: its measurements are all residual. */
+        const bool used = ls->use_chain[i];
+        const float e_wheel = theta_dot_rad_s[i] - (used ? fit[i][KIN_THETA] : 0.0f);
+        const float e_steer = phi_dot_rad_s[i] - (used ? fit[i][KIN_PHI] : 0.0f);
+        sum_sq += ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
         if (rates != NULL) {
             for (int j = 0; j < 3; j++) {
                 rates[i][j] = ok ? fit[i][j] : 0.0f;

@@ -235,11 +235,41 @@ static void build_rejects_non_finite_angles(void **state)
     assert_false(distribution_build(&jac, &map));
 }
 
+static void map_without_null_direction_gives_the_same_minimum_norm_torques(void **state)
+{
+    (void)state;
+    const struct robot_model model = testutil_model(TESTUTIL_DEFAULT, true);
+    struct rng rng;
+    rng_seed(&rng, 37);
+    for (int k = 0; k < 1000; k++) {
+        float phi[3], nu[3], nu_dot[3];
+        testutil_random_state(&rng, phi, nu, nu_dot);
+        const float t[3] = {(float)rng_uniform(&rng, -20, 20), (float)rng_uniform(&rng, -20, 20),
+                            (float)rng_uniform(&rng, -2, 2)};
+        struct kin_trig trig;
+        kin_trig_from_phi(&trig, phi);
+        struct kin_jacobians jac;
+        kin_jacobians_build(&model, &trig, &jac);
+        struct distribution_map full, lean;
+        assert_true(distribution_build(&jac, &full));
+        assert_true(distribution_prepare(&jac.geom, false, &lean));
+        assert_true(full.has_null_dir);
+        assert_false(lean.has_null_dir);
+        float tau_full[DISTRIBUTION_NMOTOR], tau_lean[DISTRIBUTION_NMOTOR];
+        distribution_apply(&full, t, 0.0f, tau_full);
+        distribution_apply(&lean, t, 0.0f, tau_lean);
+        for (int m = 0; m < DISTRIBUTION_NMOTOR; m++) {
+            assert_true(tau_full[m] == tau_lean[m]);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(torques_reproduce_the_operational_force),
         cmocka_unit_test(null_direction_is_unit_and_changes_no_force),
+        cmocka_unit_test(map_without_null_direction_gives_the_same_minimum_norm_torques),
         cmocka_unit_test(four_motor_map_is_never_singular_on_the_steering_torus),
         cmocka_unit_test(three_motor_map_is_singular_somewhere),
         cmocka_unit_test(build_rejects_non_finite_angles),

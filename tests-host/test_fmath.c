@@ -650,6 +650,22 @@ static void test_hypotf_gives_inf_for_inf_even_with_nan(void **state)
     assert_true(isnan(fmath_hypotf(1e30f, NAN)));
 }
 
+static void test_sincosf3_gives_the_bits_of_sincosf(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 100000; k++) {
+        const float x[3] = {(float)k * 1e-4f - 5.0f, (float)k * 0.37f, -(float)k * 1.3e-3f};
+        float s3[3], c3[3];
+        fmath_sincosf3(x, s3, c3);
+        for (int i = 0; i < 3; i++) {
+            float s, c;
+            fmath_sincosf(x[i], &s, &c);
+            assert_memory_equal(&s, &s3[i], sizeof s);
+            assert_memory_equal(&c, &c3[i], sizeof c);
+        }
+    }
+}
+
 /* ---- small helpers ------------------------------------------------------ */
 
 static void test_absf_clears_only_the_sign_bit(void **state)
@@ -749,6 +765,7 @@ int main(void)
         cmocka_unit_test(test_hypotf_is_within_1_ulp),
         cmocka_unit_test(test_hypotf_neither_overflows_nor_underflows_at_extremes),
         cmocka_unit_test(test_hypotf_gives_inf_for_inf_even_with_nan),
+        cmocka_unit_test(test_sincosf3_gives_the_bits_of_sincosf),
         cmocka_unit_test(test_absf_clears_only_the_sign_bit),
         cmocka_unit_test(test_minf_maxf_pick_the_right_one_and_propagate_nan),
         cmocka_unit_test(test_clampf_limits_to_bounds_and_passes_nan),

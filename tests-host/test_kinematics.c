@@ -292,6 +292,109 @@ static void forward_ls_rejects_non_finite_rates(void **state)
     assert_true(est[0] == 0.0f && est[1] == 0.0f && est[2] == 0.0f && residual == 0.0f);
 }
 
+/* The packed outer product of a row, in double. */
+static void outer_d(const float v[3], double out[SYM3_N])
+{
+    const int ij[SYM3_N][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+    for (int k = 0; k < SYM3_N; k++) {
+        out[k] = (double)v[ij[k][0]] * (double)v[ij[k][1]];
+    }
+}
+
+static void geometry_matches_the_inverse_jacobians(void **state)
+{
+    (void)state;
+    const struct robot_model model = testutil_model(TESTUTIL_DEFAULT, true);
+    struct rng rng;
+    rng_seed(&rng, 21);
+    double worst_gram = 0.0, worst_rate = 0.0;
+    for (int k = 0; k < NSAMPLE; k++) {
+        float phi[3], nu[3], nu_dot[3];
+        testutil_random_state(&rng, phi, nu, nu_dot);
+        struct kin_trig trig;
+        kin_trig_from_phi(&trig, phi);
+        struct kin_geometry geom;
+        kin_geometry_build(&model, &trig, &geom);
+        double eta[SYM3_N] = {0}, theta[SYM3_N] = {0}, phi_sum[SYM3_N] = {0};
+        double driven[SYM3_N] = {0};
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            float g_inv[3][3];
+            kin_inverse_jacobian(&model, &trig, i, g_inv);
+            for (int a = 0; a < 3; a++) {
+                /* the geometry's rows are kin_inverse_jacobian()'s, bit for bit */
+                assert_true(geom.g_eta[i][a] == g_inv[KIN_ETA][a]);
+                assert_true(geom.g_theta[i][a] == g_inv[KIN_THETA][a]);
+            }
+            double o[3][SYM3_N];
+            outer_d(g_inv[KIN_ETA], o[0]);
+            outer_d(g_inv[KIN_THETA], o[1]);
+            outer_d(g_inv[KIN_PHI], o[2]);
+            for (int m = 0; m < SYM3_N; m++) {
+                eta[m] += o[0][m];
+                theta[m] += o[1][m];
+                phi_sum[m] += o[2][m];
+                driven[m] += i < 2u ? o[1][m] + o[2][m] : 0.0;
+            }
+        }
+        for (int m = 0; m < SYM3_N; m++) {
+            /* relative to the entries' scale, 1/d^2 = 1600 */
+            const double scale = 1600.0;
+            worst_gram = fmax(worst_gram, fabs((double)geom.all.eta[m] - eta[m]) / scale);
+            worst_gram = fmax(worst_gram, fabs((double)geom.all.theta[m] - theta[m]) / scale);
+            worst_gram = fmax(worst_gram, fabs((double)geom.all.phi[m] - phi_sum[m]) / scale);
+            worst_gram = fmax(worst_gram, fabs((double)geom.driven_gram[m] - driven[m]) / scale);
+        }
+        float rates[ROBOT_NCHAIN][3], fit[ROBOT_NCHAIN][3];
+        kin_inverse(&model, &trig, nu, rates);
+        kin_geometry_rates(&geom, nu, fit);
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            for (int j = 0; j < 3; j++) {
+                worst_rate = fmax(worst_rate, fabs((double)fit[i][j] - (double)rates[i][j]));
+            }
+        }
+    }
+    print_message("geometry: outer-product sums within %.3g (relative), rates within %.3g rad/s\n",
+                  worst_gram, worst_rate);
+    assert_true(worst_gram < 1e-6);
+    assert_true(worst_rate < 5e-5);
+}
+
+static void fit_without_a_chain_counts_its_measurements_as_residual(void **state)
+{
+    (void)state;
+    const struct robot_model model = testutil_model(TESTUTIL_DEFAULT, true);
+    const float phi[3] = {0.3f, 1.9f, -2.2f};
+    const float nu[3] = {0.4f, -0.2f, 0.3f};
+    struct kin_trig trig;
+    kin_trig_from_phi(&trig, phi);
+    struct kin_geometry geom;
+    kin_geometry_build(&model, &trig, &geom);
+    float rates[ROBOT_NCHAIN][3];
+    kin_inverse(&model, &trig, nu, rates);
+    const float theta_dot[3] = {rates[0][KIN_THETA], rates[1][KIN_THETA], rates[2][KIN_THETA]};
+    const float phi_dot[3] = {rates[0][KIN_PHI], rates[1][KIN_PHI], rates[2][KIN_PHI]};
+    const bool use[3] = {true, true, false};
+    struct kin_ls ls;
+    assert_true(kin_ls_prepare(&model, &geom, 0.1f, use, &ls));
+    float est[3], residual, fit[ROBOT_NCHAIN][3];
+    assert_true(kin_ls_solve(&ls, theta_dot, phi_dot, est, &residual, fit));
+    /*
+     * Two chains' rows still give nu (float rounding through the weighted
+     * fit's conditioning); chain 3's rates come out of it too.
+     */
+    for (int a = 0; a < 3; a++) {
+        assert_float_equal(est[a], nu[a], 2e-4f);
+    }
+    for (int j = 0; j < 3; j++) {
+        assert_float_equal(fit[2][j], rates[2][j], 2e-2f);
+    }
+    /* The left-out chain's rows are zero: its measurements are all residual. */
+    const double wd = 0.1 * (double)model.d_m;
+    const double expect =
+        sqrt(pow((double)model.r_m * (double)theta_dot[2], 2) + pow(wd * (double)phi_dot[2], 2));
+    assert_float_equal(residual, (float)expect, (float)(1e-5 * expect));
+}
+
 static void paper_chain2_inverse_entry_is_misprinted(void **state)
 {
     (void)state;
@@ -332,6 +435,8 @@ int main(void)
         cmocka_unit_test(forward_ls_is_defined_at_every_steering_angle),
         cmocka_unit_test(forward_ls_rejects_non_finite_rates),
         cmocka_unit_test(paper_chain2_inverse_entry_is_misprinted),
+        cmocka_unit_test(geometry_matches_the_inverse_jacobians),
+        cmocka_unit_test(fit_without_a_chain_counts_its_measurements_as_residual),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
