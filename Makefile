@@ -169,6 +169,12 @@ $(FW_F407).elf: $(FW_F407_OBJ) linker/stm32f407vg.ld
 	$(Q)$(TARGET_OBJDUMP) -d -S $@ > $(FW_F407).lst
 	$(Q)cat $(FW_F407_OBJ:.o=.su) > $(FW_F407).su
 
+# The QEMU image with a stack overflow at its first boot (tests-host/tools/fw_crash.c).
+FW_CRASH := $(TGTDIR)/omnicaster-qemu-crashtest.elf
+$(FW_CRASH): $(FW_QEMU_OBJ) $(call tgt_obj,tests-host/tools/fw_crash.c) linker/stm32f407vg.ld
+	@echo "  LD      $@"
+	$(Q)$(TARGET_CC) $(FW_LDFLAGS) -T linker/stm32f407vg.ld -o $@ $(filter %.o,$^) -lgcc
+
 # The same image with deliberately wrong code added: fwcheck must reject it.
 FW_BAD := $(TGTDIR)/fwcheck-bad.elf
 $(FW_BAD): $(FW_F407_OBJ) $(call tgt_obj,tests-host/tools/fw_bad.c) linker/stm32f407vg.ld
@@ -205,7 +211,7 @@ $(FUZZDIR)/fuzz_csv: tests-host/fuzz/fuzz_csv.c tests-host/cli/textio.c
 $(FUZZ_BINS):
 	@mkdir -p $(dir $@)
 	@echo "  FUZZ    $@"
-	$(Q)$(FUZZ_CC) $(FUZZ_CFLAGS) -o $@ $(filter %.c,$^) -lm
+	$(Q)$(FUZZ_CC) $(FUZZ_CFLAGS) -MMD -MP -MF $@.d -o $@ $(filter %.c,$^) -lm
 
 fuzz: $(FUZZ_BINS)
 	$(Q)sh tests-host/scripts/check_fuzz.sh $(FUZZ_SECONDS) $(FUZZDIR)
@@ -222,7 +228,7 @@ deps-check:
 # library's symbol check and the format check, then one closing line.
 test: deps-check
 	$(Q)$(MAKE) --no-print-directory $(TEST_BINS) $(OMNICASTER_TEST) $(OMNICASTER) target-lib \
-		firmware $(FW_BAD) $(FWCHECK)
+		firmware $(FW_BAD) $(FWCHECK) $(FW_CRASH) $(FUZZ_BINS)
 	$(Q)sh tests-host/scripts/run_tests.sh $(TEST_BINS) \
 		"script:sh tests-host/scripts/check_target_objects.sh $(TARGET_NM) $(TARGET_LIB_OBJ)" \
 		"script:sh tests-host/scripts/check_cli.sh $(OMNICASTER_TEST)" \
@@ -230,6 +236,10 @@ test: deps-check
 		"script:sh tests-host/scripts/check_paper.sh $(OMNICASTER) $(OMNICASTER_TEST)" \
 		"script:sh tests-host/scripts/check_mujoco.sh $(OMNICASTER)" \
 		"script:sh tests-host/scripts/check_firmware.sh $(FWCHECK) $(FW_F407).elf $(FW_BAD) $(TGTDIR)/obj" \
+		"script:sh tests-host/scripts/check_pil.sh $(OMNICASTER) $(FW_QEMU).elf" \
+		"script:sh tests-host/scripts/check_faults.sh $(OMNICASTER) $(FW_QEMU).elf" \
+		"script:sh tests-host/scripts/check_fuzz.sh 4 $(FUZZDIR)" \
+		"script:sh tests-host/scripts/check_static.sh" \
 		"script:sh tests-host/scripts/check_format.sh"
 
 bench: $(OMNICASTER)

@@ -41,6 +41,8 @@ bool ctl_config_default(struct ctl_config *config, const struct robot_params *ro
     config->homing.circle_radius_m = 0.03f;
     config->homing.circle_rate_rad_s = 1.5f;
     config->homing.phase_timeout_s = 20.0f;
+    monitor_config_default(&config->monitor, act, &config->est);
+    config->fault_hold_s = 0.3f;
     return true;
 }
 
@@ -73,6 +75,8 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
     ctl->homing_time_s = 0.0f;
     ctl->homing_time_carry = 0.0f;
     ctl->faults = 0u;
+    monitor_init(&ctl->monitor, counts);
+    ctl->fault_hold_timer_s = 0.0f;
     for (int a = 0; a < 3; a++) {
         ctl->homing_start[a] = pose[a];
         ctl->velocity_target[a] = 0.0f;
@@ -92,9 +96,46 @@ static bool in_range(float x, float lo, float hi)
     return fmath_isfinitef(x) && x >= lo && x <= hi;
 }
 
+/* A controlled stop: along the path, or the velocity ramped to zero; homing has
+ * no path to stop along, so it ends with the motors off. */
+static void begin_stop(struct ctl *ctl)
+{
+    if (ctl->mode == CTL_MODE_HOMING) {
+        ctl->mode = CTL_MODE_IDLE;
+    } else if (ctl->mode == CTL_MODE_TRAJECTORY) {
+        ctl->mode = CTL_MODE_STOPPING;
+        ctl->stop_from_trajectory = true;
+    } else if (ctl->mode == CTL_MODE_VELOCITY) {
+        ctl->mode = CTL_MODE_STOPPING;
+        ctl->stop_from_trajectory = false;
+        for (int a = 0; a < 3; a++) {
+            ctl->velocity_target[a] = 0.0f;
+        }
+    }
+}
+
+/* Faults found this step: latch them and react (docs/safety.md). */
+static void react(struct ctl *ctl, uint32_t found)
+{
+    if (found == 0u) {
+        return;
+    }
+    ctl->faults |= found;
+    if ((found & MONITOR_FAULTS_IMMEDIATE) != 0u) {
+        ctl->mode = CTL_MODE_IDLE;
+    } else {
+        begin_stop(ctl);
+    }
+}
+
 /* Apply a new command; every check happens before anything changes. */
 static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_command *cmd)
 {
+    if (ctl->faults != 0u && cmd->kind != CTL_CMD_IDLE && cmd->kind != CTL_CMD_STOP &&
+        cmd->kind != CTL_CMD_CLEAR_FAULT && cmd->kind != CTL_CMD_NONE) {
+        return cmd->kind <= CTL_CMD_CLEAR_FAULT ? CTL_COMMAND_REJECTED_MODE
+                                                : CTL_COMMAND_REJECTED_KIND;
+    }
     const struct ctl_config *cfg = ctl->config;
     const bool moving = ctl->mode == CTL_MODE_TRAJECTORY || ctl->mode == CTL_MODE_VELOCITY ||
                         ctl->mode == CTL_MODE_STOPPING || ctl->mode == CTL_MODE_HOMING;
@@ -158,29 +199,16 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         ctl->homing_phase = 0;
         ctl->homing_time_s = 0.0f;
         ctl->homing_time_carry = 0.0f;
-        ctl->faults = 0u;
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_CLEAR_FAULT:
         if (ctl->mode != CTL_MODE_IDLE) {
             return CTL_COMMAND_REJECTED_MODE; /* re-arming only with the motors off */
         }
         ctl->faults = 0u;
+        ctl->fault_hold_timer_s = 0.0f;
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_STOP:
-        if (ctl->mode == CTL_MODE_HOMING) {
-            ctl->mode = CTL_MODE_IDLE; /* homing has no path to stop along: motors off */
-            return CTL_COMMAND_ACCEPTED;
-        }
-        if (ctl->mode == CTL_MODE_TRAJECTORY) {
-            ctl->mode = CTL_MODE_STOPPING;
-            ctl->stop_from_trajectory = true;
-        } else if (ctl->mode == CTL_MODE_VELOCITY) {
-            ctl->mode = CTL_MODE_STOPPING;
-            ctl->stop_from_trajectory = false;
-            for (int a = 0; a < 3; a++) {
-                ctl->velocity_target[a] = 0.0f;
-            }
-        }
+        begin_stop(ctl);
         return CTL_COMMAND_ACCEPTED;
     default:
         return CTL_COMMAND_REJECTED_KIND;
@@ -476,13 +504,34 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
               struct ctl_outputs *outputs)
 {
     const struct ctl_config *cfg = ctl->config;
+    if ((inputs->flags & MONITOR_INPUT_TEST_NAN) != 0u) {
+        ctl->est.joint[0].est_vel_counts_s = __builtin_nanf(""); /* observer state */
+    }
+    uint32_t found =
+        monitor_inputs(&ctl->monitor, &cfg->monitor, inputs->counts, inputs->flags, dt_s);
+    int32_t offset_before[ROBOT_NCHAIN];
+    bool homed_before[ROBOT_NCHAIN];
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        offset_before[i] = ctl->est.steer_offset_counts[i];
+        homed_before[i] = ctl->est.steer_homed[i];
+    }
     estimator_update(&ctl->est, &cfg->est, &cfg->model, inputs->counts, inputs->index_flags,
                      inputs->index_counts, dt_s);
+    found |= monitor_estimate(&ctl->monitor, &cfg->monitor, &ctl->est, offset_before, homed_before,
+                              inputs->index_flags, dt_s);
     if (inputs->command.seq != ctl->last_seq) {
         ctl->last_seq = inputs->command.seq;
         ctl->command_status = (uint8_t)apply_command(ctl, &inputs->command);
     }
+    react(ctl, found); /* a fault found now overrides this step's command */
     update_reference(ctl, dt_s);
+    if (ctl->faults != 0u && ctl->mode == CTL_MODE_HOLD) {
+        /* The end of a fault's controlled stop: hold a moment, then off. */
+        ctl->fault_hold_timer_s += dt_s;
+        if (ctl->fault_hold_timer_s >= cfg->fault_hold_s) {
+            ctl->mode = CTL_MODE_IDLE;
+        }
+    }
 
     uint32_t status = homed(ctl) ? CTL_STATUS_HOMED : 0u;
     struct ctl_telemetry *tm = &outputs->telemetry;
@@ -505,6 +554,36 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
         scale = drive(ctl, t, tau, outputs->duty);
         if (scale < 1.0f) {
             status |= CTL_STATUS_SATURATED;
+        }
+    }
+    /* What the step computed must be finite, and, while the motors run, the
+     * encoders and motors must agree with the fit. */
+    /* Only with every steering angle known is the fit's prediction a reference. */
+    const bool driving = ctl->mode != CTL_MODE_IDLE && homed(ctl);
+    float fit_rate[ACTUATOR_NJOINT];
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        fit_rate[2u * i] = ctl->est.chain_rates[i][1];      /* theta_dot: the wheel */
+        fit_rate[2u * i + 1u] = ctl->est.chain_rates[i][2]; /* phi_dot: the steering */
+    }
+    const float values[3 + 2 * ACTUATOR_NPOWERED] = {t[0],
+                                                     t[1],
+                                                     t[2],
+                                                     tau[0],
+                                                     tau[1],
+                                                     tau[2],
+                                                     tau[3],
+                                                     outputs->duty[0],
+                                                     outputs->duty[1],
+                                                     outputs->duty[2],
+                                                     outputs->duty[3]};
+    const uint32_t late =
+        monitor_outputs(&ctl->monitor, &cfg->monitor, &ctl->est, driving ? fit_rate : NULL, tau,
+                        values, 3u + 2u * ACTUATOR_NPOWERED, scale, dt_s);
+    react(ctl, late);
+    if ((late & MONITOR_FAULTS_IMMEDIATE) != 0u) {
+        for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+            outputs->duty[k] = 0.0f; /* this very step */
+            tau[k] = 0.0f;
         }
     }
     outputs->mode = (uint8_t)ctl->mode;

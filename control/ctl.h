@@ -22,6 +22,7 @@
 #include "actuator.h"
 #include "distribution.h"
 #include "estimator.h"
+#include "monitor.h"
 #include "robot.h"
 #include "trajectory.h"
 
@@ -74,6 +75,7 @@ struct ctl_inputs {
     uint16_t counts[ACTUATOR_NJOINT];       /**< raw counters, motor order */
     uint8_t index_flags;                    /**< bit k: index on joint k since last step */
     uint16_t index_counts[ACTUATOR_NJOINT]; /**< counter latched at the index */
+    uint8_t flags; /**< MONITOR_INPUT_*: a heartbeat or command arrived, the e-stop input */
     struct ctl_command command;
 };
 
@@ -103,11 +105,13 @@ struct ctl_outputs {
 #define CTL_STATUS_SATURATED (1u << 1) /**< the command was scaled to a limit this step */
 
 /*
- * Faults: each switched the motors off (IDLE) and stays set until the next
- * HOME command or a CLEAR_FAULT command given in IDLE.
+ * Faults latch until a CLEAR_FAULT command given in IDLE; while one is set,
+ * only IDLE, STOP and CLEAR_FAULT are taken. Bits 2-10 are monitor.h's
+ * MONITOR_FAULT_*; the reaction to each is in docs/safety.md: motors off at
+ * once (IDLE), or a controlled stop along the path, a short hold, then off.
  */
-#define CTL_FAULT_ESTIMATE       (1u << 0) /**< the fit failed (non-finite input) */
-#define CTL_FAULT_HOMING_TIMEOUT (1u << 1) /**< a homing phase took over its timeout */
+#define CTL_FAULT_ESTIMATE       (1u << 0) /**< the fit failed (non-finite input): off */
+#define CTL_FAULT_HOMING_TIMEOUT (1u << 1) /**< a homing phase took over its timeout: off */
 
 /** Feedback gains: per axis x, y (world, m) and heading (rad). */
 struct ctl_gains {
@@ -126,6 +130,8 @@ struct ctl_config {
     struct ctl_gains gains;
     struct trajectory_limits velocity_limits;
     float stop_decel_1_s2; /**< path-time deceleration of a controlled stop */
+    struct monitor_config monitor;
+    float fault_hold_s; /**< after a fault's controlled stop, hold this long, then off */
     struct {
         float steer_rate_rad_s;  /**< swivel rate of casters 1 and 2 while homing */
         float rate_gain_nm_s;    /**< steering rate servo, N m per rad/s */
@@ -157,6 +163,8 @@ struct ctl {
     float homing_time_carry;
     float homing_start[3];
     uint32_t faults; /**< CTL_FAULT_* latched */
+    struct monitor monitor;
+    float fault_hold_timer_s;
 };
 
 /**

@@ -5,6 +5,10 @@
 
 #include <stddef.h>
 
+/* pi and 2 pi as the nearest floats. */
+#define MONITOR_PI_RAD     3.14159265f
+#define MONITOR_TWO_PI_RAD 6.28318531f
+
 #include "fmath.h"
 
 void monitor_config_default(struct monitor_config *config, const struct actuator_params *act,
@@ -58,7 +62,7 @@ void monitor_init(struct monitor *m, const uint16_t counts[ACTUATOR_NJOINT])
         m->index_seen[i] = false;
         m->index_missing[i] = 0u;
     }
-    m->have_delta = false;
+    m->limits_dt_s = 0.0f;
     m->residual_s = 0.0f;
     m->saturation_s = 0.0f;
     m->link_s = 0.0f;
@@ -76,26 +80,32 @@ uint32_t monitor_inputs(struct monitor *m, const struct monitor_config *c,
                         const uint16_t counts[ACTUATOR_NJOINT], uint8_t flags, float dt_s)
 {
     uint32_t faults = 0u;
+    if (dt_s != m->limits_dt_s) {
+        /* The count limits of this period, in whole counts (a step's work is integer). */
+        m->limits_dt_s = dt_s;
+        for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+            m->jump_max[k] = (int32_t)(c->max_delta_counts[k] * dt_s + c->delta_margin_counts);
+            m->reversal_max[k] =
+                (int32_t)(c->max_accel_counts_s2[k] * dt_s * dt_s + c->delta_margin_counts);
+        }
+    }
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
         /* Wrap-safe: the 16-bit difference is the motion (far below 32768 a step). */
         const int32_t delta = (int32_t)(int16_t)(uint16_t)(counts[k] - m->last_counts[k]);
-        const float jump = fmath_absf((float)delta);
-        const float change = fmath_absf((float)(delta - m->last_delta[k]));
+        const int32_t last = m->last_delta[k];
+        const int32_t jump = delta < 0 ? -delta : delta;
+        const int32_t change = delta - last < 0 ? last - delta : delta - last;
         /* A reversal faster than any motor can brake is a sign flip, not motion. A
          * sudden stop is not tested here: a frozen counter is the stuck check's,
          * a jammed joint the stall check's. */
-        const bool reversal =
-            (delta > 0 && m->last_delta[k] < 0) || (delta < 0 && m->last_delta[k] > 0);
-        if (jump > c->max_delta_counts[k] * dt_s + c->delta_margin_counts ||
-            (m->have_delta && reversal &&
-             change > c->max_accel_counts_s2[k] * dt_s * dt_s + c->delta_margin_counts)) {
+        const bool reversal = delta != 0 && last != 0 && (delta ^ last) < 0;
+        if (jump > m->jump_max[k] || (reversal && change > m->reversal_max[k])) {
             faults |= MONITOR_FAULT_GLITCH;
         }
         m->stuck_s[k] = delta == 0 ? m->stuck_s[k] : 0.0f;
         m->last_delta[k] = delta;
         m->last_counts[k] = counts[k];
     }
-    m->have_delta = true;
     if ((flags & MONITOR_INPUT_ESTOP) != 0u) {
         faults |= MONITOR_FAULT_ESTOP;
     }
@@ -136,7 +146,10 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
         }
         /* Which side of the index angle, with a band of twice the tolerance around it
          * (no flicker when the steering rests on the index): a change of side is a pass. */
-        const float rel = fmath_wrap_pi(est->phi_rad[i] - c->index_rad[i]);
+        /* phi is in [-pi, pi): one turn added or taken wraps the difference. */
+        float rel = est->phi_rad[i] - c->index_rad[i];
+        rel = rel >= MONITOR_PI_RAD ? rel - MONITOR_TWO_PI_RAD
+                                    : (rel < -MONITOR_PI_RAD ? rel + MONITOR_TWO_PI_RAD : rel);
         const int8_t side = rel > c->index_band_rad ? 1 : rel < -c->index_band_rad ? -1 : 0;
         if (side != 0 && fmath_absf(rel) < 1.0f) { /* far from the +-pi seam */
             if (m->index_side[i] != 0 && side != m->index_side[i]) {
@@ -157,11 +170,13 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     if (!est->valid) {
         faults |= MONITOR_FAULT_NAN; /* the fit failed: a non-finite input or state */
     }
+    /* A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN). */
+    float sum = 0.0f;
     for (unsigned a = 0; a < 3; a++) {
-        if (!fmath_isfinitef(est->nu[a]) || !fmath_isfinitef(est->pose[a]) ||
-            !fmath_isfinitef(est->phi_rad[a])) {
-            faults |= MONITOR_FAULT_NAN;
-        }
+        sum += est->nu[a] + est->pose[a] + est->phi_rad[a];
+    }
+    if (!fmath_isfinitef(sum)) {
+        faults |= MONITOR_FAULT_NAN;
     }
     return faults;
 }
@@ -172,10 +187,12 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
                          float limit_scale, float dt_s)
 {
     uint32_t faults = 0u;
+    float sum = 0.0f;
     for (unsigned i = 0; i < n; i++) {
-        if (!fmath_isfinitef(values[i])) {
-            faults |= MONITOR_FAULT_NAN;
-        }
+        sum += values[i];
+    }
+    if (!fmath_isfinitef(sum)) {
+        faults |= MONITOR_FAULT_NAN;
     }
     if (persists(&m->saturation_s, limit_scale < c->saturation_scale, dt_s, c->saturation_time_s)) {
         faults |= MONITOR_FAULT_SATURATION;

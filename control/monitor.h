@@ -66,7 +66,9 @@ struct monitor_config {
 struct monitor {
     uint16_t last_counts[ACTUATOR_NJOINT];
     int32_t last_delta[ACTUATOR_NJOINT];
-    bool have_delta;
+    float limits_dt_s; /**< the period the limits below were made for */
+    int32_t jump_max[ACTUATOR_NJOINT];
+    int32_t reversal_max[ACTUATOR_NJOINT];
     float stuck_s[ACTUATOR_NJOINT];
     float stall_s[ACTUATOR_NPOWERED];
     float residual_s;

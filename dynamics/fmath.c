@@ -56,17 +56,17 @@ static inline float float_of(uint32_t u)
  * is the same three parts times 4 (exact). */
 #define FMATH_PIO2_1      1.5703125f           /* 0x1.92p+0 */
 #define FMATH_PIO2_2      4.84466552734375e-4f /* 0x1.fcp-12 */
-#define FMATH_PIO2_3      -6.397578431e-7f     /* -0x1.5777a6p-21 */
+#define FMATH_PIO2_3      (-6.397578431e-7f)   /* -0x1.5777a6p-21 */
 #define FMATH_TWO_OVER_PI 6.366197467e-1f      /* 0x1.45f306p-1 */
 
 /* Nearest float to pi, pi/2, 2*pi, and the remainders (value - float). */
-#define FMATH_PI_HI      3.141592741e+0f  /* 0x1.921fb6p+1 */
-#define FMATH_PI_LO      -8.742277657e-8f /* -0x1.777a5cp-24 */
-#define FMATH_PIO2_HI    1.570796371e+0f  /* 0x1.921fb6p+0 */
-#define FMATH_PIO2_LO    -4.371138829e-8f /* -0x1.777a5cp-25 */
-#define FMATH_TWO_PI_HI  6.283185482e+0f  /* 0x1.921fb6p+2 */
-#define FMATH_TWO_PI_LO  -1.748455531e-7f /* -0x1.777a5cp-23 */
-#define FMATH_INV_TWO_PI 1.591549367e-1f  /* 0x1.45f306p-3 */
+#define FMATH_PI_HI      3.141592741e+0f    /* 0x1.921fb6p+1 */
+#define FMATH_PI_LO      (-8.742277657e-8f) /* -0x1.777a5cp-24 */
+#define FMATH_PIO2_HI    1.570796371e+0f    /* 0x1.921fb6p+0 */
+#define FMATH_PIO2_LO    (-4.371138829e-8f) /* -0x1.777a5cp-25 */
+#define FMATH_TWO_PI_HI  6.283185482e+0f    /* 0x1.921fb6p+2 */
+#define FMATH_TWO_PI_LO  (-1.748455531e-7f) /* -0x1.777a5cp-23 */
+#define FMATH_INV_TWO_PI 1.591549367e-1f    /* 0x1.45f306p-3 */
 
 /* End of the documented sin/cos domain; the pi/2 reduction stays exact up
  * to 1.03e5 (|k| < 2^16). */
@@ -81,27 +81,27 @@ static inline float float_of(uint32_t u)
 
 /* sin(r) ~ r + r^3 (S1 + S2 r^2 + S3 r^4), minimax for relative error on
  * |r| <= 0.8: 4.4e-9 before rounding. */
-#define FMATH_SIN_S1 -1.666665375e-1f
+#define FMATH_SIN_S1 (-1.666665375e-1f)
 #define FMATH_SIN_S2 8.332070895e-3f
-#define FMATH_SIN_S3 -1.950306905e-4f
+#define FMATH_SIN_S3 (-1.950306905e-4f)
 /* cos(r) ~ 1 - r^2/2 + r^4 (C1 + C2 r^2 + C3 r^4), minimax for absolute
  * error on |r| <= 0.8: 1.4e-10 before rounding. */
 #define FMATH_COS_C1 4.166664183e-2f
-#define FMATH_COS_C2 -1.388719422e-3f
+#define FMATH_COS_C2 (-1.388719422e-3f)
 #define FMATH_COS_C3 2.441919605e-5f
 
 /* atan(t) ~ t + t^3 (A0 + A1 t^2 + ... + A8 t^16), minimax for absolute
  * error on 0 <= t <= 1: 1.1e-9 before rounding, 5.6e-9 with these float
  * coefficients. */
-#define FMATH_ATAN_A0 -3.333326280e-1f
+#define FMATH_ATAN_A0 (-3.333326280e-1f)
 #define FMATH_ATAN_A1 1.999762058e-1f
-#define FMATH_ATAN_A2 -1.425546259e-1f
+#define FMATH_ATAN_A2 (-1.425546259e-1f)
 #define FMATH_ATAN_A3 1.091027483e-1f
-#define FMATH_ATAN_A4 -8.289749920e-2f
+#define FMATH_ATAN_A4 (-8.289749920e-2f)
 #define FMATH_ATAN_A5 5.612718686e-2f
-#define FMATH_ATAN_A6 -2.944635786e-2f
+#define FMATH_ATAN_A6 (-2.944635786e-2f)
 #define FMATH_ATAN_A7 1.002555154e-2f
-#define FMATH_ATAN_A8 -1.602414530e-3f
+#define FMATH_ATAN_A8 (-1.602414530e-3f)
 
 /* hypot scaling: inside [2^-50, 2^50] squares neither overflow nor lose
  * bits to underflow that matter; outside, scale by a power of two (exact). */

@@ -83,6 +83,7 @@ static void fill_hil_output(struct app *app, const struct ctl_inputs *in,
     h->mode = out->mode;
     h->command_status = out->command_status;
     h->motors_on = motors_on ? 1u : 0u;
+    h->input_flags = in->flags;
     h->ctl_status = out->status;
     h->ctl_faults = out->faults;
     __builtin_memcpy(h->duty, out->duty, sizeof(h->duty));
@@ -101,6 +102,11 @@ void app_control_tick(struct app *app)
     const uint32_t t0 = hal_cycles();
     struct ctl_inputs in;
     uint32_t faults = app->faults;
+    uint8_t flags = 0u;
+    if (app->heard) {
+        app->heard = false;
+        flags |= MONITOR_INPUT_HEARTBEAT;
+    }
     if (app->hil) {
         const struct proto_hil_sample *hs = &app->hil_sample;
         __builtin_memcpy(in.counts, hs->counts, sizeof(in.counts));
@@ -108,6 +114,10 @@ void app_control_tick(struct app *app)
         __builtin_memcpy(in.index_counts, hs->index_counts, sizeof(in.index_counts));
         if ((hs->flags & PROTO_HIL_FLAG_ESTOP) != 0u) {
             faults |= APP_FAULT_ESTOP;
+            flags |= MONITOR_INPUT_ESTOP;
+        }
+        if ((hs->flags & PROTO_HIL_FLAG_TEST_NAN) != 0u) {
+            flags |= MONITOR_INPUT_TEST_NAN; /* fault injection, HIL mode only */
         }
         if (app->hil_init_pending) {
             const struct proto_hil_start *st = &app->hil_start;
@@ -126,6 +136,7 @@ void app_control_tick(struct app *app)
     /* The real input always counts, in hardware-in-the-loop mode too. */
     if (hal_estop_active()) {
         faults |= APP_FAULT_ESTOP;
+        flags |= MONITOR_INPUT_ESTOP;
     }
 
     /* At most one command per tick: a forced stop first, else the mailbox. */
@@ -154,6 +165,7 @@ void app_control_tick(struct app *app)
         }
     }
     in.command.seq = app->ctl_seq;
+    in.flags = flags;
 
     struct ctl_outputs out;
     ctl_step(&app->ctl, &in, app->dt_s, &out);
@@ -304,7 +316,9 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
     case PROTO_HEARTBEAT:
         if (f->len != 0u) {
             send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            return;
         }
+        app->heard = true;
         return;
     case PROTO_COMMAND: {
         struct proto_command m;
@@ -316,6 +330,7 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
             send_ack(app, f->type, f->seq, PROTO_BAD_VALUE); /* clearing has its own message */
             return;
         }
+        app->heard = true; /* a command is a sign of life too */
         cmd.kind = m.kind;
         cmd.trajectory = m.trajectory;
         cmd.semi_x_m = m.semi_x_m;

@@ -19,9 +19,9 @@
 #include "hal.h"
 #include "protocol.h"
 
-/* Firmware faults (app_faults). The first group switches the motors off and
- * latches until PROTO_CLEAR_FAULT with the robot in IDLE; the second group
- * refuses motion commands until cleared; the last is a warning only. */
+/* Firmware faults (app_faults). All latch until PROTO_CLEAR_FAULT with the
+ * robot in IDLE and refuse motion until then; APP_FAULTS_MOTOR_OFF also
+ * switch the motors off at once; APP_FAULT_CLOCK is a warning only. */
 #define APP_FAULT_OVERRUN    (1u << 0)  /**< a control tick ran late (missed its period) */
 #define APP_FAULT_ESTOP      (1u << 1)  /**< the e-stop input was active */
 #define APP_FAULT_CTL        (1u << 2)  /**< the controller latched a fault (ctl_faults) */
@@ -30,8 +30,12 @@
 #define APP_FAULT_WATCHDOG   (1u << 9)  /**< the last boot ended in a watchdog reset */
 #define APP_FAULT_CLOCK      (1u << 16) /**< not on the crystal (HAL_BOARD_CLOCK_*) */
 
-#define APP_FAULTS_MOTOR_OFF (APP_FAULT_OVERRUN | APP_FAULT_ESTOP | APP_FAULT_CTL | APP_FAULT_TICK)
-#define APP_FAULTS_NO_MOTION (APP_FAULTS_MOTOR_OFF | APP_FAULT_PREV_CRASH | APP_FAULT_WATCHDOG)
+/* A controller fault (APP_FAULT_CTL) is the controller's to react to: motors off
+ * at once, or a controlled stop first (docs/safety.md); the board does not cut
+ * across that stop, it only refuses new motion until the clear. */
+#define APP_FAULTS_MOTOR_OFF (APP_FAULT_OVERRUN | APP_FAULT_ESTOP | APP_FAULT_TICK)
+#define APP_FAULTS_NO_MOTION                                                                       \
+    (APP_FAULTS_MOTOR_OFF | APP_FAULT_CTL | APP_FAULT_PREV_CRASH | APP_FAULT_WATCHDOG)
 
 #define APP_RATE_MIN_HZ             1000u
 #define APP_RATE_MAX_HZ             10000u
@@ -68,7 +72,7 @@ struct app {
 
     /* Main loop -> tick: the command mailbox, under hal_lock_tick(). */
     struct ctl_command mailbox; /**< seq counts commands from the link */
-    volatile bool clear_request;
+    volatile bool heard;        /**< a heartbeat or command frame arrived since the last tick */
 
     /* Tick -> main loop. */
     volatile uint32_t tick_count;

@@ -301,6 +301,7 @@ static void io_hil_output(struct io *io, struct proto_hil_output *m)
     io_u8(io, &m->mode);
     io_u8(io, &m->command_status);
     io_u8(io, &m->motors_on);
+    io_u8(io, &m->input_flags);
     io_u32(io, &m->ctl_status);
     io_u32(io, &m->ctl_faults);
     io_u32(io, &m->app_faults);

@@ -186,8 +186,9 @@ struct proto_hil_sample {
     uint16_t index_counts[6]; /**< counter at that index */
     uint8_t flags;            /**< PROTO_HIL_FLAG_* */
 };
-#define PROTO_HIL_SAMPLE_LEN 30u
-#define PROTO_HIL_FLAG_ESTOP 0x01u /**< the simulated e-stop input is active */
+#define PROTO_HIL_SAMPLE_LEN    30u
+#define PROTO_HIL_FLAG_ESTOP    0x01u /**< the simulated e-stop input is active */
+#define PROTO_HIL_FLAG_TEST_NAN 0x02u /**< fault injection: a NaN in the step's state */
 
 /** The command a control step applied (struct ctl_command on the wire). */
 struct proto_applied_command {
@@ -206,7 +207,8 @@ struct proto_hil_output {
     struct proto_applied_command command;
     uint8_t mode;
     uint8_t command_status;
-    uint8_t motors_on; /**< 0: the board held the motors off (fault or IDLE) */
+    uint8_t motors_on;   /**< 0: the board held the motors off (fault or IDLE) */
+    uint8_t input_flags; /**< ctl_inputs.flags as applied (MONITOR_INPUT_*) */
     uint32_t ctl_status;
     uint32_t ctl_faults;
     uint32_t app_faults;
@@ -221,7 +223,7 @@ struct proto_hil_output {
     float limit_scale;
     uint32_t step_cost; /**< cycles (board) or instructions (QEMU -icount) of the step */
 };
-#define PROTO_HIL_OUTPUT_LEN 153u
+#define PROTO_HIL_OUTPUT_LEN 154u
 
 /* Pack into @p out (PROTO_PAYLOAD_MAX bytes); each returns the payload length. */
 size_t proto_pack_command(const struct proto_command *m, uint8_t *out);

@@ -45,6 +45,10 @@ SECTIONS
 
     .stack (NOLOAD) :
     {
+        /* 1 KiB the MPU makes inaccessible: more than any one frame (-Wstack-usage=512),
+         * so an overflow faults in it instead of jumping over it. */
+        _stack_guard = .;
+        . = . + 1024;
         _stack_bottom = .;
         . = . + STACK_SIZE;
         . = ALIGN(8);
@@ -79,6 +83,6 @@ SECTIONS
     } > RAM
 }
 
-ASSERT(_stack_bottom == ORIGIN(RAM), "the stack must start at the bottom of SRAM (overflow guard)")
+ASSERT(_stack_guard == ORIGIN(RAM), "the stack must start at the bottom of SRAM (overflow guard)")
 ASSERT(_stack_top - _stack_bottom >= 4K, "stack below 4 KiB")
 ASSERT(startup_vectors == ORIGIN(FLASH), "vector table not at the start of flash")

@@ -10,6 +10,8 @@
 
 __attribute__((section(".noinit"))) struct fault_record fault_record_noinit;
 
+extern uint32_t _stack_bottom[], _stack_top[]; /* linker script */
+
 #define SCB_CFSR  (*(volatile uint32_t *)0xE000ED28u)
 #define SCB_HFSR  (*(volatile uint32_t *)0xE000ED2Cu)
 #define SCB_MMFAR (*(volatile uint32_t *)0xE000ED34u)
@@ -31,10 +33,9 @@ void startup_fault(const uint32_t *frame, uint32_t exception)
     r->pending = 1u;
     r->exception = exception;
     /* The frame pointer itself may be bad (a stack overflow): only read it
-     * when it lies in RAM or CCM. */
-    const uint32_t fp = (uint32_t)(uintptr_t)frame;
-    const int readable =
-        (fp >= 0x10000000u && fp <= 0x1000FFE0u) || (fp >= 0x20000000u && fp <= 0x2001FFE0u);
+     * when it lies in the stack above the guard. */
+    const uintptr_t fp = (uintptr_t)frame;
+    const int readable = fp >= (uintptr_t)_stack_bottom && fp + 32u <= (uintptr_t)_stack_top;
     r->r0 = readable ? frame[0] : 0u;
     r->r1 = readable ? frame[1] : 0u;
     r->r2 = readable ? frame[2] : 0u;

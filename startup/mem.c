@@ -1,7 +1,7 @@
 /*
  * The four memory functions the compiler may call for struct copies and
- * initialisers (GCC requires them even freestanding). Byte loops: the
- * firmware copies only small structs. Loop-to-call rewriting is off here,
+ * initialisers (GCC requires them even freestanding): words when aligned,
+ * bytes otherwise. Loop-to-call rewriting is off here,
  * or memcpy would be compiled into a call to itself.
  */
 #include <stddef.h>
@@ -18,6 +18,16 @@ NO_LIBCALL void *memcpy(void *restrict dst, const void *restrict src, size_t n)
 {
     uint8_t *d = dst;
     const uint8_t *s = src;
+    /* Word at a time when both are aligned: the struct copies of the control step. */
+    if ((((uintptr_t)d | (uintptr_t)s) & 3u) == 0u) {
+        uint32_t *dw = (uint32_t *)(void *)d;
+        const uint32_t *sw = (const uint32_t *)(const void *)s;
+        for (; n >= 4u; n -= 4u) {
+            *dw++ = *sw++;
+        }
+        d = (uint8_t *)dw;
+        s = (const uint8_t *)sw;
+    }
     while (n-- > 0u) {
         *d++ = *s++;
     }
@@ -43,6 +53,14 @@ NO_LIBCALL void *memmove(void *dst, const void *src, size_t n)
 NO_LIBCALL void *memset(void *dst, int c, size_t n)
 {
     uint8_t *d = dst;
+    if (((uintptr_t)d & 3u) == 0u) {
+        const uint32_t w = 0x01010101u * (uint8_t)c;
+        uint32_t *dw = (uint32_t *)(void *)d;
+        for (; n >= 4u; n -= 4u) {
+            *dw++ = w;
+        }
+        d = (uint8_t *)dw;
+    }
     while (n-- > 0u) {
         *d++ = (uint8_t)c;
     }

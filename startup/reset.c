@@ -64,3 +64,8 @@ uint32_t startup_stack_free_bytes(void)
     }
     return (uint32_t)(4u * n);
 }
+
+__attribute__((weak)) void startup_boot_hook(uint32_t boot_count)
+{
+    (void)boot_count;
+}

@@ -18,11 +18,19 @@ extern uint32_t _stack_top; /* linker script */
  */
 __attribute__((naked)) void default_handler(void)
 {
+    /* A stack overflow leaves sp in the guard: the record is written on a fresh
+     * stack (the board resets right after). */
     __asm__ volatile("tst lr, #4\n\t"
                      "ite eq\n\t"
                      "mrseq r0, msp\n\t"
                      "mrsne r0, psp\n\t"
                      "mrs r1, ipsr\n\t"
+                     "ldr r2, =_stack_bottom\n\t"
+                     "cmp sp, r2\n\t"
+                     "bhs 1f\n\t"
+                     "ldr r2, =_stack_top\n\t"
+                     "mov sp, r2\n"
+                     "1:\n\t"
                      "b startup_fault\n\t");
 }
 

@@ -12,6 +12,7 @@
 #include "cortex.h"
 #include "exti.h"
 #include "gpio.h"
+#include "fault_record.h"
 #include "hal.h"
 #include "irqs_stm32f407.h"
 #include "iwdg.h"
@@ -157,6 +158,9 @@ void hal_init(void)
     gpio_alternate(pin_link_tx, 7u, GPIO_PULL_NONE);
     gpio_alternate(pin_link_rx, 7u, GPIO_PULL_UP);
     usart_init(&board.link, USART3, board.clocks.pclk1_hz, BOARD_LINK_BAUD, &DMA1->S[1], 4u);
+    /* An overflow faults in the 1 KiB guard below the stack (linker script). */
+    cortex_mpu_guard(0u, (uint32_t)(uintptr_t)_stack_guard, 10u);
+    startup_boot_hook(fault_record_noinit.boot_count);
 }
 
 bool hal_tick_start(uint32_t rate_hz)

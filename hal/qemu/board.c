@@ -9,6 +9,7 @@
 
 #include "app.h"
 #include "cortex.h"
+#include "fault_record.h"
 #include "hal.h"
 #include "irqs_stm32f407.h"
 #include "rcc.h"
@@ -45,6 +46,10 @@ void hal_init(void)
     TIM2->CR1 = TIM_CR1_CEN;
     board.link_in = semihost_open(":tt", SEMIHOST_MODE_READ);
     board.link_out = semihost_open(":tt", SEMIHOST_MODE_WRITE);
+    SCB->SHCSR |= SCB_SHCSR_MEMFAULTENA | SCB_SHCSR_BUSFAULTENA | SCB_SHCSR_USGFAULTENA;
+    /* An overflow faults in the 1 KiB guard below the stack (linker script). */
+    cortex_mpu_guard(0u, (uint32_t)(uintptr_t)_stack_guard, 10u);
+    startup_boot_hook(fault_record_noinit.boot_count);
 }
 
 bool hal_tick_start(uint32_t rate_hz)

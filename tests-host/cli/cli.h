@@ -43,6 +43,7 @@ int cmd_bench(int argc, char **argv);
 int cmd_sim(int argc, char **argv);
 int cmd_hil(int argc, char **argv);
 int cmd_record(int argc, char **argv);
+int cmd_info(int argc, char **argv);
 int cmd_replay(int argc, char **argv);
 int cmd_paper(int argc, char **argv);
 int cmd_size(int argc, char **argv);

@@ -1,7 +1,7 @@
 /*
  * omnicaster hil (--qemu ELF | --device DEV [--baud N]) --trajectory circle|ellipse
  *                [--duration S] [--period S] [--stop-at S] [--inject estop@S]
- *                [--icount yes|no] [--csv FILE] --out LOG
+ *                [--icount yes|no] [--plant exact|mujoco] [--csv FILE] --out LOG
  * The simulated robot against the firmware: QEMU's netduinoplus2 board or a
  * real board in its hardware-in-the-loop mode, in lockstep over the link
  * (docs/pil.md). Every step goes to LOG (.oclog, docs/log-format.md).
@@ -72,15 +72,19 @@ int cmd_hil(int argc, char **argv)
                 return usage_error("--stop-at takes seconds in (0, 3600]");
             }
         } else if (strcmp(o, "--inject") == 0) {
-            if (strncmp(v, "estop@", 6) != 0 ||
-                !parse_seconds(v + 6, 0.001f, 3600.0f, &run.estop_at_s)) {
-                return usage_error("--inject takes estop@SECONDS");
+            if (!sim_parse_inject(v, &opt)) {
+                return usage_error("--inject takes KIND@SECONDS (encoder-glitch, encoder-stuck, "
+                                   "link-loss, estop, motor-stall, nan)");
             }
         } else if (strcmp(o, "--icount") == 0) {
             if (strcmp(v, "yes") != 0 && strcmp(v, "no") != 0) {
                 return usage_error("--icount takes yes or no");
             }
             icount = strcmp(v, "yes") == 0;
+        } else if (strcmp(o, "--plant") == 0) {
+            if (!simplant_parse_kind(v, &opt.plant_kind)) {
+                return usage_error("--plant takes exact or mujoco");
+            }
         } else if (strcmp(o, "--csv") == 0) {
             csv_path = v;
         } else if (strcmp(o, "--out") == 0) {
@@ -152,12 +156,9 @@ int cmd_hil(int argc, char **argv)
         return status;
     }
     const double mean = run.step > 1 ? run.insns_sum / (double)(run.step - 1) : 0.0;
-    printf("result: trajectory=%s model=full rms_pos_mm=%.4f max_pos_mm=%.4f "
-           "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s board=%s "
-           "isr_insns_max=%u isr_insns_mean=%.0f\n",
-           opt.trajectory == TRAJECTORY_CIRCLE ? "circle" : "ellipse", res.rms_pos_mm,
-           res.max_pos_mm, res.rms_heading_mrad, res.max_duty, res.steps,
-           run.estop_at_s > 0.0f ? "estop" : "none", run.info.board == 2 ? "qemu" : "f407",
-           (unsigned)run.insns_max, mean);
+    char extra[128];
+    snprintf(extra, sizeof(extra), " board=%s isr_insns_max=%u isr_insns_mean=%.0f",
+             run.info.board == 2 ? "qemu" : "f407", (unsigned)run.insns_max, mean);
+    sim_print_result(&opt, &res, extra);
     return CLI_OK;
 }

@@ -104,6 +104,9 @@ static double peak_abs(const float (*v)[3], size_t n, int axis, size_t *at)
 {
     double best = 0.0;
     size_t where = 0;
+    if (v == NULL) {
+        n = 0; /* a history that was never filled */
+    }
     for (size_t k = 0; k < n; k++) {
         if (fabs((double)v[k][axis]) > best) {
             best = fabs((double)v[k][axis]);

@@ -98,6 +98,20 @@ int cmd_sim(int argc, char **argv)
                 cli_error("sim: --stop-at takes seconds in (0, 3600]: '%.32s'", v);
                 return CLI_BAD_INPUT;
             }
+        } else if (strcmp(o, "--encoder-noise") == 0) {
+            float n = 0.0f;
+            if (!cli_parse_number(v, &n) || n < 0.0f || n > 100.0f || n != (float)(int)n) {
+                cli_error("sim: --encoder-noise takes whole counts 0..100: '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+            opt.encoder_noise_counts = (int)n;
+        } else if (strcmp(o, "--inject") == 0) {
+            if (!sim_parse_inject(v, &opt)) {
+                cli_error("sim: --inject takes KIND@SECONDS, KIND one of encoder-glitch, "
+                          "encoder-stuck, link-loss, estop, motor-stall, nan: '%.64s'",
+                          v);
+                return CLI_BAD_INPUT;
+            }
         } else if (strcmp(o, "--rate") == 0) {
             if (!cli_parse_number(v, &opt.rate_hz) || opt.rate_hz < 100.0f ||
                 opt.rate_hz > 20000.0f) {
@@ -200,15 +214,6 @@ int cmd_sim(int argc, char **argv)
            res.final_mode, res.homing_s, res.homing_phi_err_rad, res.final_nu[0], res.final_nu[1],
            res.final_nu[2], simplant_kind_name(opt.plant_kind), res.rms_slip_m_s, res.max_slip_m_s,
            res.rms_residual_m_s, res.slip_detected_s);
-    printf("result: trajectory=%s model=%s rms_pos_mm=%.4f max_pos_mm=%.4f "
-           "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s\n",
-           opt.velocity_mode                     ? "velocity"
-           : opt.trajectory == TRAJECTORY_CIRCLE ? "circle"
-                                                 : "ellipse",
-           opt.controller_wheel_dynamics ? "full" : "platform", res.rms_pos_mm, res.max_pos_mm,
-           res.rms_heading_mrad, res.max_duty, res.steps,
-           res.plant_failed    ? "plant"
-           : res.homing_failed ? "homing"
-                               : "none");
+    sim_print_result(&opt, &res, "");
     return CLI_OK;
 }

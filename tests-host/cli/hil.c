@@ -220,6 +220,10 @@ int hil_link_wait(struct hil_link *link, uint8_t type, struct proto_frame *out)
                 (void)oclog_write_record(link->record, OCLOG_RECORD_FRAME, body,
                                          (uint16_t)(6u + f.len));
             }
+            if (f.type == PROTO_FAULT_REPORT &&
+                proto_unpack_fault_report(&f, &link->fault_report)) {
+                link->have_fault_report = true;
+            }
             struct proto_ack a;
             if (f.type == PROTO_ACK && proto_unpack_ack(&f, &a)) {
                 link->last_ack_type = a.type;
@@ -353,9 +357,14 @@ int hil_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, struct c
     memcpy(s.counts, in->counts, sizeof(s.counts));
     s.index_flags = in->index_flags;
     memcpy(s.index_counts, in->index_counts, sizeof(s.index_counts));
-    s.flags = run->estop_at_s > 0.0f && (float)run->step * dt_s >= run->estop_at_s
-                  ? PROTO_HIL_FLAG_ESTOP
-                  : 0u;
+    (void)dt_s;
+    s.flags =
+        (uint8_t)(((in->flags & MONITOR_INPUT_ESTOP) != 0u ? PROTO_HIL_FLAG_ESTOP : 0u) |
+                  ((in->flags & MONITOR_INPUT_TEST_NAN) != 0u ? PROTO_HIL_FLAG_TEST_NAN : 0u));
+    if ((in->flags & MONITOR_INPUT_HEARTBEAT) != 0u &&
+        hil_link_send(run->link, PROTO_HEARTBEAT, NULL, 0) != 0) {
+        return -1;
+    }
     if (hil_link_send(run->link, PROTO_HIL_SAMPLE, payload, proto_pack_hil_sample(&s, payload)) !=
         0) {
         return -1;

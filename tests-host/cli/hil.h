@@ -25,7 +25,9 @@ struct hil_link {
     char error[200];
     uint32_t acks_refused; /**< ACKs that were not OK */
     uint8_t last_ack_type, last_ack_result;
-    bool closed;  /**< the other end closed the link */
+    bool closed;            /**< the other end closed the link */
+    bool have_fault_report; /**< the board reported a crashed boot (kept in passing) */
+    struct proto_fault_report fault_report;
     FILE *record; /**< when set, every frame received is logged as an OCLOG_RECORD_FRAME */
 };
 
@@ -54,7 +56,6 @@ struct hil_run {
     struct proto_info info;
     uint32_t step;
     uint32_t last_seq;
-    float estop_at_s; /**< > 0: the simulated e-stop input is active from then on */
     double insns_sum;
     uint32_t insns_max;
     bool insns_first; /**< the first step (controller start-up) is not counted */

@@ -18,6 +18,7 @@ static const struct {
     {"sim", cmd_sim, "the controller against the simulated robot"},
     {"hil", cmd_hil, "the firmware (QEMU or a board) against the simulated robot, logged"},
     {"record", cmd_record, "a board's telemetry stream into a log"},
+    {"info", cmd_info, "a board's identity and the fault record of a crashed boot"},
     {"replay", cmd_replay, "a log through the host's control step, compared bit for bit"},
     {"paper", cmd_paper, "the paper's section 5 figures (PNG, CSV) and DIR/index.md"},
     {"size", cmd_size, "actuator sizing: torque, speed and power per driven joint"},

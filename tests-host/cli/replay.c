@@ -112,6 +112,7 @@ int replay_stream(FILE *f, const char *path, struct replay_result *r)
         struct ctl_inputs in;
         memcpy(in.counts, st.sample.counts, sizeof(in.counts));
         in.index_flags = st.sample.index_flags;
+        in.flags = st.output.input_flags;
         memcpy(in.index_counts, st.sample.index_counts, sizeof(in.index_counts));
         const struct proto_applied_command *c = &st.output.command;
         in.command.seq = c->seq;

@@ -1,12 +1,15 @@
 #include "sim.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "ctl.h"
 #include "oracle_bridge.h"
 #include "plant.h"
+#include "rng.h"
 #include "simplant.h"
+#include "textio.h"
 
 #define DEG90_RAD 1.5707963267948966
 
@@ -141,6 +144,15 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     double sum_pos2 = 0.0, sum_head2 = 0.0, sum_slip2 = 0.0, sum_res2 = 0.0;
     bool slip_injected = false;
     result->slip_detected_s = -1.0;
+    /* The host side of the link: a heartbeat every 20 ms (the commands count too). */
+    const long heartbeat_every = (long)fmax(1.0, floor(0.02 * (double)options->rate_hz + 0.5));
+    long inject_k = -1, last_driven_k = -1;
+    uint16_t stuck_count = 0;
+    uint32_t faults_before = 0u;
+    struct rng noise;
+    rng_seed(&noise, 20261212u);
+    result->detect_ms = -1.0;
+    result->zero_duty_ms = -1.0;
     for (long k = 0; k < steps + homing_steps; k++) {
         if (options->wheel_slip_at_s > 0.0f && !slip_injected &&
             (double)k * (double)dt >= (double)options->wheel_slip_at_s) {
@@ -152,6 +164,49 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         memcpy(in.counts, sample.counts, sizeof(in.counts));
         memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
         in.index_flags = (uint8_t)(sample.index_flags & 0x3fu);
+        for (int j = 0; j < 6 && options->encoder_noise_counts > 0; j++) {
+            const double n = (double)options->encoder_noise_counts;
+            const int jitter = (int)floor(rng_uniform(&noise, -n, n + 1.0));
+            in.counts[j] = (uint16_t)(in.counts[j] + (uint16_t)jitter);
+        }
+        const bool injected = options->inject != SIM_INJECT_NONE &&
+                              (double)k * (double)dt >= (double)options->inject_at_s;
+        const bool first = injected && inject_k < 0;
+        if (first) {
+            inject_k = k;
+            faults_before = result->faults;
+            stuck_count = in.counts[0];
+        }
+        in.flags = k % heartbeat_every == 0 ? MONITOR_INPUT_HEARTBEAT : 0u;
+        if (injected) {
+            switch (options->inject) {
+            case SIM_INJECT_ENCODER_GLITCH:
+                in.counts[0] = first ? (uint16_t)(in.counts[0] + 20000u) : in.counts[0];
+                break;
+            case SIM_INJECT_ENCODER_STUCK:
+                in.counts[0] = stuck_count;
+                break;
+            case SIM_INJECT_LINK_LOSS:
+                in.flags = 0u;
+                break;
+            case SIM_INJECT_ESTOP:
+                in.flags |= MONITOR_INPUT_ESTOP;
+                break;
+            case SIM_INJECT_MOTOR_STALL:
+                if (first && !simplant_set_brake(&plant, 0, 100.0)) {
+                    snprintf(result->plant_error, sizeof(result->plant_error),
+                             "motor-stall needs the exact plant");
+                    simplant_free(&plant);
+                    return -1;
+                }
+                break;
+            case SIM_INJECT_NAN:
+                in.flags |= first ? MONITOR_INPUT_TEST_NAN : 0u;
+                break;
+            case SIM_INJECT_NONE:
+                break;
+            }
+        }
         if (options->stop_at_s > 0.0f && in.command.kind != CTL_CMD_STOP &&
             (double)k * (double)dt >= (double)options->stop_at_s) {
             in.command.seq++;
@@ -165,6 +220,15 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
             break;
         }
         result->final_mode = out.mode;
+        if (inject_k >= 0 && result->detect_ms < 0.0 && (out.faults & ~faults_before) != 0u) {
+            result->detect_ms = 1e3 * (double)(k - inject_k) * (double)dt;
+            result->first_fault = out.faults & ~faults_before;
+        }
+        result->faults = out.faults;
+        if (out.duty[0] != 0.0f || out.duty[1] != 0.0f || out.duty[2] != 0.0f ||
+            out.duty[3] != 0.0f) {
+            last_driven_k = k;
+        }
 
         double q_now[ORACLE_NQ];
         simplant_state(&plant, q_now, NULL);
@@ -248,6 +312,10 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         }
         result->steps = k + 1;
     }
+    if (inject_k >= 0 && last_driven_k < result->steps - 1) {
+        result->zero_duty_ms = 1e3 * (double)(last_driven_k + 1 - inject_k) * (double)dt;
+        result->zero_duty_ms = fmax(result->zero_duty_ms, 0.0);
+    }
     double q[ORACLE_NQ], nu[3], angle[6], rate[6];
     simplant_state(&plant, q, nu);
     simplant_joints(&plant, angle, rate);
@@ -265,4 +333,77 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         result->rms_residual_m_s = sqrt(sum_res2 / (double)tracked);
     }
     return 0;
+}
+
+static const struct {
+    const char *name;
+    enum sim_inject kind;
+} inject_names[] = {
+    {"encoder-glitch", SIM_INJECT_ENCODER_GLITCH}, {"encoder-stuck", SIM_INJECT_ENCODER_STUCK},
+    {"link-loss", SIM_INJECT_LINK_LOSS},           {"estop", SIM_INJECT_ESTOP},
+    {"motor-stall", SIM_INJECT_MOTOR_STALL},       {"nan", SIM_INJECT_NAN},
+};
+
+bool sim_parse_inject(const char *text, struct sim_options *options)
+{
+    const char *at = strchr(text, '@');
+    if (at == NULL) {
+        return false;
+    }
+    for (size_t i = 0; i < sizeof(inject_names) / sizeof(inject_names[0]); i++) {
+        const size_t n = strlen(inject_names[i].name);
+        float t;
+        if ((size_t)(at - text) == n && strncmp(text, inject_names[i].name, n) == 0 &&
+            textio_parse_float(at + 1, &t) && t >= 0.0f && t <= 3600.0f) {
+            options->inject = inject_names[i].kind;
+            options->inject_at_s = t;
+            return true;
+        }
+    }
+    return false;
+}
+
+const char *sim_fault_name(uint32_t faults)
+{
+    static const struct {
+        uint32_t bit;
+        const char *name;
+    } names[] = {
+        /* The monitor's names first: a NaN also fails the fit (estimate). */
+        {MONITOR_FAULT_GLITCH, "encoder-glitch"},
+        {MONITOR_FAULT_STUCK, "encoder-stuck"},
+        {MONITOR_FAULT_INDEX, "index"},
+        {MONITOR_FAULT_RESIDUAL, "residual"},
+        {MONITOR_FAULT_NAN, "nan"},
+        {MONITOR_FAULT_SATURATION, "saturation"},
+        {MONITOR_FAULT_LINK, "link-loss"},
+        {MONITOR_FAULT_ESTOP, "estop"},
+        {MONITOR_FAULT_STALL, "motor-stall"},
+        {CTL_FAULT_ESTIMATE, "estimate"},
+        {CTL_FAULT_HOMING_TIMEOUT, "homing-timeout"},
+    };
+    for (size_t i = 0; i < sizeof(names) / sizeof(names[0]); i++) {
+        if ((faults & names[i].bit) != 0u) {
+            return names[i].name;
+        }
+    }
+    return faults == 0u ? "none" : "other";
+}
+
+void sim_print_result(const struct sim_options *options, const struct sim_result *result,
+                      const char *extra)
+{
+    const char *fault = result->plant_failed                 ? "plant"
+                        : result->homing_failed              ? "homing"
+                        : options->inject != SIM_INJECT_NONE ? sim_fault_name(result->first_fault)
+                                                             : sim_fault_name(result->faults);
+    printf("result: trajectory=%s model=%s rms_pos_mm=%.4f max_pos_mm=%.4f "
+           "rms_heading_mrad=%.4f max_duty=%.4f steps=%ld fault=%s detect_ms=%.1f "
+           "zero_duty_ms=%.1f%s\n",
+           options->velocity_mode                     ? "velocity"
+           : options->trajectory == TRAJECTORY_CIRCLE ? "circle"
+                                                      : "ellipse",
+           options->controller_wheel_dynamics ? "full" : "platform", result->rms_pos_mm,
+           result->max_pos_mm, result->rms_heading_mrad, result->max_duty, result->steps, fault,
+           result->detect_ms, result->zero_duty_ms, extra);
 }

@@ -14,6 +14,17 @@
 #include "simplant.h"
 #include "trajectory.h"
 
+/** Fault injection (--inject KIND@SECONDS). */
+enum sim_inject {
+    SIM_INJECT_NONE = 0,
+    SIM_INJECT_ENCODER_GLITCH, /**< drive 1's counter jumps by 20000 counts for one sample */
+    SIM_INJECT_ENCODER_STUCK,  /**< drive 1's counter freezes */
+    SIM_INJECT_LINK_LOSS,      /**< the heartbeats (every 20 ms) stop */
+    SIM_INJECT_ESTOP,          /**< the e-stop input goes active */
+    SIM_INJECT_MOTOR_STALL,    /**< drive 1 jams (a 100 N m brake; exact plant) */
+    SIM_INJECT_NAN,            /**< a NaN in the control step's state */
+};
+
 struct sim_options {
     enum trajectory_kind trajectory;
     float duration_s;               /**< <= 0: the trajectory's period plus 1 s of hold */
@@ -46,6 +57,9 @@ struct sim_options {
                         const float *phi_rad);
     int (*remote_step)(void *ctx, const struct ctl_inputs *in, float dt_s, struct ctl_outputs *out);
     void *remote_ctx;
+    int encoder_noise_counts; /**< > 0: each count jitters uniformly within +-N (seeded) */
+    enum sim_inject inject;   /**< a fault injected at inject_at_s (docs/safety.md) */
+    float inject_at_s;
 };
 
 /* Residual (m/s) that counts as detected slip: 7.5 times the nominal runs' largest. */
@@ -72,6 +86,10 @@ struct sim_result {
     double slip_detected_s; /**< wheel-slip fault to residual > SIM_SLIP_RESIDUAL_M_S; -1: never */
     char plant_error[160];  /**< why the plant did not start, if it did not */
     bool remote_failed;     /**< the remote control step gave up (link, board) */
+    uint32_t faults;        /**< the controller's latched faults at the end */
+    uint32_t first_fault;   /**< the fault bits that appeared first after the injection */
+    double detect_ms;       /**< from the injection to the first new fault; -1: none */
+    double zero_duty_ms;    /**< from the injection until every duty is zero for good; -1: never */
 };
 
 /** Defaults: paper circle, 1 kHz, full model, SPEC robot for both sides. */
@@ -82,6 +100,16 @@ void sim_options_default(struct sim_options *options);
  * check or the plant does not start (then result->plant_error says why).
  */
 int sim_run(const struct sim_options *options, struct sim_result *result);
+
+/** Parse "KIND@SECONDS" (--inject). @return false if it is not one. */
+bool sim_parse_inject(const char *text, struct sim_options *options);
+
+/** The name of the lowest fault bit of @p faults ("none" for 0), as --inject names them. */
+const char *sim_fault_name(uint32_t faults);
+
+/** Print the result: line of sim and hil (@p extra appended, may be ""). */
+void sim_print_result(const struct sim_options *options, const struct sim_result *result,
+                      const char *extra);
 
 /** Multiply every mass and inertia of @p set by @p factor (controller mismatch studies). */
 void sim_scale_inertia(struct params_set *set, float factor);

@@ -96,3 +96,12 @@ bool simplant_set_wheel_friction(struct simplant *plant, int wheel, double frict
     mjplant_set_wheel_friction(&plant->mujoco, wheel, friction);
     return true;
 }
+
+bool simplant_set_brake(struct simplant *plant, int joint, double torque_nm)
+{
+    if (plant->kind == SIMPLANT_MUJOCO) {
+        return false;
+    }
+    plant_set_brake(&plant->exact, joint, torque_nm);
+    return true;
+}

@@ -66,4 +66,7 @@ double simplant_slip_m_s(const struct simplant *plant);
  */
 bool simplant_set_wheel_friction(struct simplant *plant, int wheel, double friction);
 
+/** Jam joint @p joint with a brake of @p torque_nm (exact plant only; false on MuJoCo). */
+bool simplant_set_brake(struct simplant *plant, int joint, double torque_nm);
+
 #endif /* OMNICASTER_SIMPLANT_H */

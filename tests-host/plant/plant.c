@@ -12,6 +12,8 @@
 #define PLANT_TWO_PI 6.28318530717958647692
 /* Velocity scale of the smoothed Coulomb friction tanh(omega / scale). */
 #define PLANT_COULOMB_SCALE_RAD_S 0.05
+/* The brake's: wide enough that RK4 at the plant's substep stays stable on a wheel. */
+#define PLANT_BRAKE_SCALE_RAD_S 1.0
 /* Slack on duration / substep so that 1e-3 / 1e-4 gives 10 substeps, not 11. */
 #define PLANT_SUBSTEP_SLACK 1e-9
 /* More substeps than this in one call is refused (and would take hours anyway). */
@@ -174,7 +176,9 @@ static int state_rate(const struct plant *plant, const double x[X_N], double dx[
         const int qi = joint_q_index(joint);
         const double rate = dx[X_Q + qi];
         const double ratio = gear_ratio(params, joint);
-        const double tau_f = friction_torque(params, joint, rate);
+        /* A brake (fault injection: a jammed joint) acts like Coulomb friction. */
+        const double tau_f = friction_torque(params, joint, rate) -
+                             plant->brake_nm[joint] * tanh(rate / PLANT_BRAKE_SCALE_RAD_S);
         double tau_m = 0.0;
 
         if (joint < PLANT_NPOWERED) {
@@ -402,6 +406,13 @@ void plant_sample(struct plant *plant, struct plant_sample *out)
     out->index_flags = plant->index_flags;
     out->t_s = plant->t_s;
     plant->index_flags = 0u;
+}
+
+void plant_set_brake(struct plant *plant, int joint, double torque_nm)
+{
+    if (joint >= 0 && joint < PLANT_NJOINT) {
+        plant->brake_nm[joint] = torque_nm;
+    }
 }
 
 void plant_set_external_wrench(struct plant *plant, double fx_n, double fy_n, double mz_nm)

@@ -78,6 +78,7 @@ struct plant {
     double q_dot[ORACLE_NQ];                 /* S(q) nu at the current state */
     double voltage_v[PLANT_NPOWERED];        /* terminal voltages of the last step */
     double wrench_body[3];                   /* external (Fx N, Fy N, Mz N m), body frame */
+    double brake_nm[PLANT_NJOINT];           /* plant_set_brake(); zero unless injected */
     double motor_torque_nm[PLANT_NJOINT];    /* means over the last step */
     double friction_torque_nm[PLANT_NJOINT]; /* means over the last step */
     double index_cell[PLANT_NJOINT];         /* index revolution the joint is in */
@@ -138,6 +139,12 @@ void plant_sample(struct plant *plant, struct plant_sample *out);
  *   mz_nm: moment about the vertical (N m). Default 0.
  */
 void plant_set_external_wrench(struct plant *plant, double fx_n, double fy_n, double mz_nm);
+
+/**
+ * Brake joint @p joint (0..5) with up to @p torque_nm (a jammed joint, for
+ * fault injection: 100 N m holds a drive motor at stall below 0.06 rad/s).
+ */
+void plant_set_brake(struct plant *plant, int joint, double torque_nm);
 
 /*
  * Plant time since plant_init, in s.

@@ -116,6 +116,11 @@ expect_bad "bench bad seconds" "--seconds takes" -- bench --seconds 0
 expect_bad "sim no trajectory" "--trajectory circle|ellipse or --velocity VX,VY,W is required" -- sim
 expect_bad "sim bad velocity" "--velocity takes VX,VY,W" -- sim --velocity 1,2
 expect_bad "sim bad trajectory" "--trajectory takes circle or ellipse" -- sim --trajectory square
+expect_bad "sim bad injection" "--inject takes KIND@SECONDS" -- sim --trajectory circle --inject meteor@1
+expect_bad "sim injection time" "--inject takes KIND@SECONDS" -- sim --trajectory circle --inject nan@-3
+expect_bad "sim bad noise" "--encoder-noise takes whole counts" -- sim --trajectory circle --encoder-noise 1.5
+expect_bad "info no board" "give exactly one of --qemu ELF and --device DEV" -- info
+expect_bad "replay no log" "no log given" -- replay
 expect_bad "sim bad rate" "--rate takes 100 to 20000 Hz" -- sim --trajectory circle --rate 5
 expect_bad "sim bad duration" "--duration takes" -- sim --trajectory circle --duration -1
 expect_bad "sim bad params" "$tmp/bad.params:2" -- sim --trajectory circle --params "$tmp/bad.params"
@@ -126,7 +131,7 @@ expect_bad "sim unwritable out" "cannot write" -- sim --trajectory circle --dura
 # A short closed loop through the command line: the result line and the CSV.
 checks=$((checks + 1))
 "$bin" sim --trajectory ellipse --duration 0.5 --out "$tmp/sim.csv" >"$tmp/out" 2>"$tmp/err"
-if [ $? -ne 0 ] || ! tail -n 1 "$tmp/out" | grep -Eq '^result: trajectory=ellipse model=full rms_pos_mm=[0-9.]+ max_pos_mm=[0-9.]+ rms_heading_mrad=[0-9.]+ max_duty=[0-9.]+ steps=500 fault=none$' ||
+if [ $? -ne 0 ] || ! tail -n 1 "$tmp/out" | grep -Eq '^result: trajectory=ellipse model=full rms_pos_mm=[0-9.]+ max_pos_mm=[0-9.]+ rms_heading_mrad=[0-9.]+ max_duty=[0-9.]+ steps=500 fault=none detect_ms=-1.0 zero_duty_ms=-1.0$' ||
     [ "$(wc -l <"$tmp/sim.csv")" -ne 501 ]; then
     fail "sim short run: $(cat "$tmp/out" "$tmp/err" | head -c 400)"
 fi

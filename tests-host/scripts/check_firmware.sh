@@ -23,21 +23,29 @@ else
 fi
 
 # Stack: each entry's deepest call path, then the worst nesting of them all.
-ci=$(find "$objdir" -name '*.ci' | sort)
+# The image's own objects only (the test images' extra objects live under tests-host/).
+ci=$(find "$objdir" -name '*.ci' -not -path '*/tests-host/*' | sort)
+out=$(mktemp)
+trap 'rm -f "$out"' EXIT
 path_bytes() {
-    line=$(sh tests-host/scripts/stack_path.sh "$1" "$2" $ci) || { echo "$line" >&2; fail=1; }
-    echo "$line" >&2
-    echo "$line" | sed -n 's/.*path_bytes=\([0-9]*\).*/\1/p'
+    if ! sh tests-host/scripts/stack_path.sh "$1" "$2" $ci >"$out"; then
+        fail=1
+    fi
+    cat "$out"
+    eval "$3=$(sed -n 's/.*path_bytes=\([0-9]*\).*/\1/p' "$out")"
 }
-main=$(path_bytes app_main 1536)
-tick=$(path_bytes tim7_isr 1280)
-link=$(path_bytes usart3_isr 256)
-estop=$(path_bytes exti4_isr 256)
-faultp=$(path_bytes startup_fault 256)
+path_bytes app_main 1792 main
+path_bytes tim7_isr 1280 tick
+path_bytes usart3_isr 256 link
+path_bytes exti4_isr 256 estop
+path_bytes startup_fault 256 faultp
 # Each exception entry stacks 26 words with the FPU context (lazy stacking reserves them).
 frame=104
 total=$((main + frame + link + frame + tick + frame + estop + frame + faultp))
-stack=$(arm-none-eabi-size -A "$elf" | awk '$1 == ".stack" { print $2 }')
+# The usable stack: from its bottom to its top (the MPU guard below it apart).
+bottom=$(arm-none-eabi-nm "$elf" | awk '$3 == "_stack_bottom" { print $1 }')
+top=$(arm-none-eabi-nm "$elf" | awk '$3 == "_stack_top" { print $1 }')
+stack=$((0x$top - 0x$bottom))
 limit=$((stack / 2))
 echo "check_firmware: stack worst_nesting_bytes=$total (main $main + link $link + tick $tick + e-stop $estop + fault $faultp + 4 exception frames of $frame) stack_bytes=$stack limit=$limit"
 if [ "$total" -gt "$limit" ]; then

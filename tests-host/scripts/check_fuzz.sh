@@ -9,6 +9,7 @@ seconds=$1
 dir=$2
 fail=0
 for bin in "$dir"/fuzz_*; do
+    case $bin in *.d) continue ;; esac
     name=${bin##*/fuzz_}
     scratch=$(mktemp -d)
     if "$bin" -max_total_time="$seconds" -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \

@@ -20,13 +20,15 @@ field() {
     tail -n 2 "$tmp/$1" | tr ' ' '\n' | sed -n "s/^$2=//p" | tail -n 1
 }
 
-# check NAME EXPR: awk expression over rms, max, head, duty, sat, final,
+# check NAME EXPR [FAULT]: the run ended with fault FAULT (default none) and
+# EXPR holds, an awk expression over rms, max, head, duty, sat, final,
 # speed, steer (final true speed and steering rate), mode (final mode),
 # homing (seconds it took), phi_err (steering error right after it) and
 # vx, vy, w (the final true body velocity)
 check() {
     name=$1
     expr=$2
+    want_fault=${3:-none}
     line=$(tail -n 1 "$tmp/$name")
     ok=$(awk -v rms="$(field "$name" rms_pos_mm)" -v max="$(field "$name" max_pos_mm)" \
         -v head="$(field "$name" rms_heading_mrad)" -v duty="$(field "$name" max_duty)" \
@@ -35,7 +37,8 @@ check() {
         -v steer="$(field "$name" final_steer_rate_rad_s)" -v mode="$(field "$name" final_mode)" \
         -v homing="$(field "$name" homing_s)" -v phi_err="$(field "$name" homing_phi_err_rad)" \
         -v vx="$(field "$name" final_vx)" -v vy="$(field "$name" final_vy)" -v w="$(field "$name" final_w)" \
-        "BEGIN { print (fault == \"none\" && ($expr)) ? \"ok\" : \"no\" }")
+        -v want_fault="$want_fault" \
+        "BEGIN { print (fault == want_fault && ($expr)) ? \"ok\" : \"no\" }")
     if [ "$ok" = ok ]; then
         echo "ok    $name: $line"
     else
@@ -77,11 +80,12 @@ wait
 check mass_0.8 "rms <= 3 && max <= 8"
 check mass_1.2 "rms <= 3 && max <= 8"
 
-# Four times faster than the motors can go: saturates, keeps duty within its
-# limit, and once the reference stops the robot catches up and holds.
+# Four times faster than the motors can go: the command is scaled within the
+# duty limit; 2 s at under half of it is a persistent-saturation fault
+# (docs/safety.md): a controlled stop, then the motors off (mode 0) at rest.
 run saturation --trajectory circle --period 15 --duration 40
 wait
-check saturation "sat > 1000 && duty <= 0.95 && final <= 2"
+check saturation "sat > 1000 && duty <= 0.95 && speed < 0.01 && mode == 0" saturation
 
 # A stop mid-lap: decelerates along the path, then holds (mode 1) at rest
 # with the steering still; realistic motors (rotor inertia, gear friction).

@@ -25,7 +25,7 @@ while IFS='|' read -r name args; do
     log="$dir/$name.oclog"
     before="new"
     if [ -f "$log" ]; then
-        before=$("$bin" replay "$log" 2>&1 | tail -n 1) || true
+        before=$("$bin" replay "$log" 2>&1 | tr "\n" " ") || true
     fi
     # shellcheck disable=SC2086
     "$bin" hil --qemu "$elf" $args --out "$tmp/$name.oclog" >"$tmp/$name.txt"

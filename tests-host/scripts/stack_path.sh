@@ -37,6 +37,12 @@ function depth(f,    i, n, t, d, best, bestpath) {
         s = substr($0, RSTART, RLENGTH); split(s, parts, " ")
         if (!(name in size) || parts[1] + 0 > size[name]) size[name] = parts[1] + 0
         if (s ~ /dynamic/) dynamic[name] = 1
+        # Weak and static functions are titled file:name; callers elsewhere use
+        # the bare name: keep the largest under both.
+        if (match(name, /:[^:]*$/)) {
+            bare = substr(name, RSTART + 1)
+            if (!(bare in size) || parts[1] + 0 > size[bare]) size[bare] = parts[1] + 0
+        }
     }
 }
 /^edge:/ {

@@ -1,0 +1,76 @@
+/*
+ * omnicaster info (--qemu ELF | --device DEV [--baud N])
+ * What a board says about itself (PROTO_INFO), and the fault record of a
+ * crashed last boot when there is one (PROTO_FAULT_REPORT).
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "hil.h"
+
+int cmd_info(int argc, char **argv)
+{
+    const char *qemu = NULL, *device = NULL;
+    unsigned baud = 460800;
+    for (int i = 0; i < argc; i += 2) {
+        const char *o = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (v == NULL) {
+            cli_error("info: option '%.64s' needs a value", o);
+            return CLI_BAD_INPUT;
+        }
+        if (strcmp(o, "--qemu") == 0) {
+            qemu = v;
+        } else if (strcmp(o, "--device") == 0) {
+            device = v;
+        } else if (strcmp(o, "--baud") == 0) {
+            baud = (unsigned)strtoul(v, NULL, 10);
+        } else {
+            cli_error("info: unknown option '%.64s'", o);
+            return CLI_BAD_INPUT;
+        }
+    }
+    if ((qemu == NULL) == (device == NULL)) {
+        cli_error("info: give exactly one of --qemu ELF and --device DEV");
+        return CLI_BAD_INPUT;
+    }
+    static struct hil_link link;
+    if ((qemu != NULL ? hil_link_open_qemu(&link, qemu, false)
+                      : hil_link_open_device(&link, device, baud)) != 0) {
+        cli_error("info: %s", link.error);
+        return CLI_BAD_INPUT;
+    }
+    struct proto_frame f;
+    struct proto_info in;
+    int status = CLI_OK;
+    if (hil_link_send(&link, PROTO_GET_INFO, NULL, 0) != 0 ||
+        hil_link_wait(&link, PROTO_INFO, &f) != 0 || !proto_unpack_info(&f, &in)) {
+        cli_error("info: %s", link.error);
+        status = CLI_BAD_INPUT;
+    } else {
+        /* The report follows the INFO it answers; give it a moment. */
+        link.timeout_ms = 300;
+        if (!link.have_fault_report) {
+            (void)hil_link_wait(&link, PROTO_FAULT_REPORT, &f);
+        }
+        printf("info: protocol=%u board=%s control_rate_hz=%u cpu_hz=%u param_hash=%08x "
+               "boot_count=%u reset_cause=0x%x board_faults=0x%x\n",
+               (unsigned)in.protocol_version, in.board == 2 ? "qemu" : "f407",
+               (unsigned)in.control_rate_hz, (unsigned)in.cpu_hz, (unsigned)in.param_hash,
+               (unsigned)in.boot_count, (unsigned)in.reset_cause, (unsigned)in.board_faults);
+        if (link.have_fault_report) {
+            const struct proto_fault_report *r = &link.fault_report;
+            printf("fault_report: boot_count=%u fault_count=%u exception=%u pc=0x%08x lr=0x%08x "
+                   "xpsr=0x%08x cfsr=0x%08x hfsr=0x%08x mmfar=0x%08x bfar=0x%08x\n",
+                   (unsigned)r->boot_count, (unsigned)r->fault_count, (unsigned)r->exception,
+                   (unsigned)r->pc, (unsigned)r->lr, (unsigned)r->xpsr, (unsigned)r->cfsr,
+                   (unsigned)r->hfsr, (unsigned)r->mmfar, (unsigned)r->bfar);
+        } else {
+            printf("fault_report: none\n");
+        }
+    }
+    hil_link_close(&link);
+    return status;
+}

@@ -1,0 +1,292 @@
+/*
+ * Fault detection (control/monitor.c): each detector fires on its fault
+ * and stays quiet on the motion next to it.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "ctl.h"
+#include "monitor.h"
+
+struct fixture {
+    struct actuator_params act;
+    struct estimator_config est_cfg;
+    struct monitor_config cfg;
+    struct monitor m;
+    struct estimator est;
+    uint16_t counts[6];
+};
+
+static void make(struct fixture *f)
+{
+    memset(f, 0, sizeof(*f));
+    actuator_params_default(&f->act);
+    estimator_configure(&f->est_cfg, &f->act, 700.0f);
+    monitor_config_default(&f->cfg, &f->act, &f->est_cfg);
+    for (int k = 0; k < 6; k++) {
+        f->counts[k] = (uint16_t)(1000u * (unsigned)k);
+    }
+    monitor_init(&f->m, f->counts);
+    f->est.valid = true;
+    for (int i = 0; i < 3; i++) {
+        f->est.steer_homed[i] = true;
+    }
+}
+
+/* One 1 ms step with every joint moving @p per_step counts. */
+static uint32_t step_inputs(struct fixture *f, int per_step, uint8_t flags)
+{
+    for (int k = 0; k < 6; k++) {
+        f->counts[k] = (uint16_t)(f->counts[k] + per_step);
+    }
+    return monitor_inputs(&f->m, &f->cfg, f->counts, flags, 1e-3f);
+}
+
+static void fast_steady_motion_and_counter_wrap_are_no_glitch(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    /* 300 counts a step (24 rad/s on a drive joint) for 1000 steps: many wraps of 65536. */
+    for (int i = 0; i < 1000; i++) {
+        assert_int_equal(step_inputs(&f, 300, 0), 0);
+    }
+    /* Braking hard to a stop and reversing slowly are real motion too. */
+    assert_int_equal(step_inputs(&f, 0, 0), 0);
+    assert_int_equal(step_inputs(&f, -20, 0), 0);
+}
+
+static void a_jump_or_an_instant_reversal_is_a_glitch(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    for (int i = 0; i < 10; i++) {
+        (void)step_inputs(&f, 300, 0);
+    }
+    f.counts[0] = (uint16_t)(f.counts[0] + 20000u);
+    assert_true((step_inputs(&f, 300, 0) & MONITOR_FAULT_GLITCH) != 0u);
+    make(&f);
+    for (int i = 0; i < 10; i++) {
+        (void)step_inputs(&f, 300, 0);
+    }
+    assert_true((step_inputs(&f, -300, 0) & MONITOR_FAULT_GLITCH) != 0u); /* a sign flip */
+}
+
+static void link_loss_counts_from_the_last_heartbeat_once_armed(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    /* Never armed: silence is no fault. */
+    for (int i = 0; i < 500; i++) {
+        assert_int_equal(step_inputs(&f, 0, 0), 0);
+    }
+    assert_int_equal(step_inputs(&f, 0, MONITOR_INPUT_HEARTBEAT), 0);
+    int detect = -1;
+    for (int i = 1; i <= 200 && detect < 0; i++) {
+        if ((step_inputs(&f, 0, 0) & MONITOR_FAULT_LINK) != 0u) {
+            detect = i;
+        }
+    }
+    /* The timeout is 100 ms: the first step over it (float time sums: +-1 step). */
+    assert_true(detect >= 100 && detect <= 102);
+}
+
+static void estop_input_is_a_fault_at_once(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    assert_int_equal(step_inputs(&f, 10, 0), 0);
+    assert_true((step_inputs(&f, 10, MONITOR_INPUT_ESTOP) & MONITOR_FAULT_ESTOP) != 0u);
+}
+
+static uint32_t outputs(struct fixture *f, const float fit[6], const float tau[4], float value)
+{
+    const float values[1] = {value};
+    return monitor_outputs(&f->m, &f->cfg, &f->est, fit, tau, values, 1, 1.0f, 1e-3f);
+}
+
+static void a_still_counter_the_fit_says_turns_is_stuck_after_its_time(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const float fit[6] = {5.0f, 0, 5.0f, 0, 5.0f, 0};
+    const float tau[4] = {0, 0, 0, 0};
+    int detect = -1;
+    for (int i = 1; i <= 100 && detect < 0; i++) {
+        for (int k = 1; k < 6; k++) {
+            f.counts[k] = (uint16_t)(f.counts[k] + 60);
+        }
+        (void)monitor_inputs(&f.m, &f.cfg, f.counts, 0, 1e-3f); /* joint 0 never moves */
+        if ((outputs(&f, fit, tau, 0.0f) & MONITOR_FAULT_STUCK) != 0u) {
+            detect = i;
+        }
+    }
+    assert_true(detect >= 19 && detect <= 21); /* stuck_time_s = 20 ms */
+    /* The motors off (no fit passed): never stuck. */
+    make(&f);
+    for (int i = 0; i < 100; i++) {
+        (void)monitor_inputs(&f.m, &f.cfg, f.counts, 0, 1e-3f);
+        assert_int_equal(outputs(&f, NULL, tau, 0.0f), 0);
+    }
+}
+
+static void hard_torque_without_motion_is_a_stall(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const float fit[6] = {0, 0, 0, 0, 0, 0};
+    float tau[4] = {0.9f * f.act.drive_torque_max_nm, 0, 0, 0};
+    int detect = -1;
+    for (int i = 1; i <= 300 && detect < 0; i++) {
+        if ((outputs(&f, fit, tau, 0.0f) & MONITOR_FAULT_STALL) != 0u) {
+            detect = i;
+        }
+    }
+    assert_true(detect >= 99 && detect <= 101); /* stall_time_s = 100 ms */
+    /* The same torque with the joint turning: no stall. */
+    make(&f);
+    f.est.joint_rate_rad_s[0] = 2.0f;
+    for (int i = 0; i < 300; i++) {
+        assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
+    }
+}
+
+static void nan_anywhere_is_a_fault(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const float tau[4] = {0, 0, 0, 0};
+    assert_true((outputs(&f, NULL, tau, NAN) & MONITOR_FAULT_NAN) != 0u);
+    assert_true((outputs(&f, NULL, tau, INFINITY) & MONITOR_FAULT_NAN) != 0u);
+    const int32_t off[3] = {0, 0, 0};
+    const bool homed[3] = {true, true, true};
+    f.est.nu[1] = NAN;
+    assert_true(
+        (monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 0, 1e-3f) & MONITOR_FAULT_NAN) != 0u);
+}
+
+static void residual_must_persist_and_counts_only_when_homed(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const int32_t off[3] = {0, 0, 0};
+    const bool homed[3] = {true, true, true};
+    f.est.residual_m_s = 0.2f;
+    int detect = -1;
+    for (int i = 1; i <= 100 && detect < 0; i++) {
+        if ((monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 0, 1e-3f) &
+             MONITOR_FAULT_RESIDUAL) != 0u) {
+            detect = i;
+        }
+    }
+    assert_true(detect >= 49 && detect <= 51);
+    make(&f);
+    f.est.residual_m_s = 0.2f;
+    f.est.steer_homed[2] = false;
+    for (int i = 0; i < 100; i++) {
+        assert_int_equal(monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 0, 1e-3f), 0);
+    }
+}
+
+static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const bool homed[3] = {true, true, true};
+    int32_t off[3] = {100, 100, 100};
+    memcpy(f.est.steer_offset_counts, off, sizeof(off));
+    /* The index where the count puts it (offset unchanged): fine. */
+    assert_int_equal(monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 1u << 1, 1e-3f), 0);
+    /* Ten degrees off: a slipped count. */
+    f.est.steer_offset_counts[0] = 100 + (int32_t)(0.17f / f.est_cfg.rad_per_count[1]);
+    assert_true((monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 1u << 1, 1e-3f) &
+                 MONITOR_FAULT_INDEX) != 0u);
+    /* Passing the index angle back and forth without a pulse: the second pass. */
+    make(&f);
+    uint32_t found = 0;
+    int passes = 0;
+    for (int i = 0; i < 4000 && found == 0; i++) {
+        const float phi = 0.5f * sinf(0.005f * (float)i); /* swings through the index at 0 */
+        if ((f.est.phi_rad[0] < 0.0f) != (phi < 0.0f)) {
+            passes++;
+        }
+        f.est.phi_rad[0] = phi;
+        found = monitor_estimate(&f.m, &f.cfg, &f.est, f.est.steer_offset_counts, homed, 0, 1e-3f);
+    }
+    assert_true((found & MONITOR_FAULT_INDEX) != 0u);
+    assert_int_equal(passes, 2);
+}
+
+static void a_fault_stops_the_controller_and_latches_until_cleared(void **state)
+{
+    (void)state;
+    struct robot_params robot;
+    robot_params_default(&robot);
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    assert_true(ctl_config_default(&cfg, &robot, &act, true));
+    static struct ctl ctl;
+    const uint16_t counts[6] = {0, 0, 0, 0, 0, 0};
+    const float pose[3] = {0, 0, 0};
+    const float phi[3] = {1.5707964f, 1.5707964f, 1.5707964f};
+    ctl_init(&ctl, &cfg, counts, pose, phi);
+    struct ctl_inputs in;
+    memset(&in, 0, sizeof(in));
+    in.command.seq = 1;
+    in.command.kind = CTL_CMD_HOLD;
+    struct ctl_outputs out;
+    ctl_step(&ctl, &in, 1e-3f, &out);
+    assert_int_equal(out.mode, CTL_MODE_HOLD);
+    in.flags = MONITOR_INPUT_ESTOP;
+    ctl_step(&ctl, &in, 1e-3f, &out);
+    assert_int_equal(out.mode, CTL_MODE_IDLE);
+    assert_true((out.faults & MONITOR_FAULT_ESTOP) != 0u);
+    for (int k = 0; k < 4; k++) {
+        assert_float_equal(out.duty[k], 0.0f, 0.0f);
+    }
+    /* Motion refused while latched; the clear works once the input is released. */
+    in.flags = 0;
+    in.command.seq = 2;
+    ctl_step(&ctl, &in, 1e-3f, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_MODE);
+    in.command.seq = 3;
+    in.command.kind = CTL_CMD_CLEAR_FAULT;
+    ctl_step(&ctl, &in, 1e-3f, &out);
+    assert_int_equal(out.faults, 0u);
+    in.command.seq = 4;
+    in.command.kind = CTL_CMD_HOLD;
+    ctl_step(&ctl, &in, 1e-3f, &out);
+    assert_int_equal(out.mode, CTL_MODE_HOLD);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(fast_steady_motion_and_counter_wrap_are_no_glitch),
+        cmocka_unit_test(a_jump_or_an_instant_reversal_is_a_glitch),
+        cmocka_unit_test(link_loss_counts_from_the_last_heartbeat_once_armed),
+        cmocka_unit_test(estop_input_is_a_fault_at_once),
+        cmocka_unit_test(a_still_counter_the_fit_says_turns_is_stuck_after_its_time),
+        cmocka_unit_test(hard_torque_without_motion_is_a_stall),
+        cmocka_unit_test(nan_anywhere_is_a_fault),
+        cmocka_unit_test(residual_must_persist_and_counts_only_when_homed),
+        cmocka_unit_test(an_index_off_its_angle_or_missing_twice_is_a_fault),
+        cmocka_unit_test(a_fault_stops_the_controller_and_latches_until_cleared),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
