@@ -4,7 +4,10 @@
  * numbers (double: mass matrix, constraint basis S, S^T M S, S^T (M S_dot nu + c),
  * minimum-norm torques from S's rows), in the same run on the same states; and
  * MuJoCo's cheapest route to the same I_uu (kinematics, composite inertia,
- * mj_fullM, the rolling basis from its contact Jacobians, S^T M S).
+ * mj_fullM, the rolling basis from its contact Jacobians, S^T M S). The last
+ * line's mujoco_ratio sets MuJoCo's I_uu against the whole closed-form
+ * evaluation (IK, I_uu, h, distribution); the line before it sets it against
+ * the closed form's route to I_uu alone, like for like.
  */
 #include <stdio.h>
 #include <string.h>
@@ -40,17 +43,34 @@ static float closed_form_once(const struct robot_model *model, const struct benc
     float t[3];
     struct distribution_map map;
     float tau[DISTRIBUTION_NMOTOR];
+    /* The firmware's route: one geometry serves the joint rates, the dynamics and
+     * the distribution (docs/step-cost.md). */
     kin_trig_from_phi(&trig, s->phi);
-    struct kin_jacobians jac;
-    kin_jacobians_build(model, &trig, &jac);
-    kin_inverse(model, &trig, s->nu, rates);
-    dyn_evaluate(model, &jac, s->nu, rates, &terms);
+    struct kin_geometry geom;
+    kin_geometry_build(model, &trig, &geom);
+    kin_geometry_rates(&geom, s->nu, rates);
+    dyn_evaluate_geometry(model, &geom, s->nu, rates, &terms);
     dyn_force(&terms, s->nu_dot, t);
-    if (!distribution_build(&jac, &map)) {
+    if (!distribution_prepare(&geom, false, &map)) {
         return 0.0f;
     }
     distribution_apply(&map, t, 0.0f, tau);
     return tau[0] + tau[3] + rates[2][1];
+}
+
+/* The closed form's route to I_uu alone, like for like with MuJoCo's below
+ * (h comes with it at no extra trigonometry; nu = 0). */
+static float closed_iuu_once(const struct robot_model *model, const struct bench_state *s)
+{
+    struct kin_trig trig;
+    struct kin_geometry geom;
+    struct dyn_terms terms;
+    static const float zero_nu[3] = {0.0f, 0.0f, 0.0f};
+    static const float zero_rates[ROBOT_NCHAIN][3] = {{0.0f}};
+    kin_trig_from_phi(&trig, s->phi);
+    kin_geometry_build(model, &trig, &geom);
+    dyn_evaluate_geometry(model, &geom, zero_nu, zero_rates, &terms);
+    return terms.i_uu[0][1] + terms.i_uu[2][2];
 }
 
 static double oracle_once(const struct oracle_robot *robot, const struct bench_state *s)
@@ -142,6 +162,17 @@ int cmd_bench(int argc, char **argv)
     } while (elapsed < (double)seconds);
     const double closed_ns = 1e9 * elapsed / (double)closed_iters;
 
+    long iuu_iters = 0;
+    const double t_iuu = now_s();
+    do {
+        for (int k = 0; k < NSTATE; k++) {
+            sink = sink + (double)closed_iuu_once(&model, &states[k]);
+        }
+        iuu_iters += NSTATE;
+        elapsed = now_s() - t_iuu;
+    } while (elapsed < (double)seconds);
+    const double iuu_ns = 1e9 * elapsed / (double)iuu_iters;
+
     long oracle_iters = 0;
     const double t1 = now_s();
     do {
@@ -182,6 +213,8 @@ int cmd_bench(int argc, char **argv)
     printf("bench: states=%d closed_form_evals=%ld oracle_evals=%ld mujoco_evals=%ld "
            "checksum=%.6g\n",
            NSTATE, closed_iters, oracle_iters, mujoco_iters, (double)sink);
+    /* Like for like: I_uu alone by the closed form and by MuJoCo. */
+    printf("bench: closed_form_iuu_ns=%.1f mujoco_iuu_ratio=%.1f\n", iuu_ns, mujoco_ns / iuu_ns);
     printf("bench: closed_form_ns=%.1f oracle_ns=%.1f ratio=%.1f mujoco_ns=%.1f "
            "mujoco_ratio=%.1f\n",
            closed_ns, oracle_ns, oracle_ns / closed_ns, mujoco_ns, mujoco_ns / closed_ns);

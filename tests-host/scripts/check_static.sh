@@ -6,7 +6,9 @@ set -u
 waivers=tests-host/static-waivers.txt
 fail=0
 inc="-Idynamics -Icontrol -Ihal -Idrivers -Istartup -Itests-host -Itests-host/cli -Itests-host/oracle -Itests-host/plant -Itests-host/mujoco"
-host_src=$(git ls-files 'dynamics/*.c' 'control/*.c' 'hal/*.c' 'tests-host/*.c' | grep -v '^tests-host/fuzz/' | grep -v '^tests-host/tools/fw_bad.c')
+excluded=$(sed -n 's/^exclude: *\([^ #]*\).*/\1/p' "$waivers")
+host_src=$(git ls-files 'dynamics/*.c' 'control/*.c' 'hal/*.c' 'tests-host/*.c' | grep -v '^tests-host/fuzz/' |
+    grep -vxF "$excluded")
 target_src=$(git ls-files 'drivers/*.c' 'startup/*.c' 'hal/f407/*.c' 'hal/qemu/*.c')
 fuzz_src=$(git ls-files 'tests-host/fuzz/*.c')
 
