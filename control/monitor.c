@@ -21,8 +21,9 @@ void monitor_config_default(struct monitor_config *config, const struct actuator
         const float counts_per_rad = 1.0f / est->rad_per_count[k];
         const float joint_rad_s = 1.5f * no_load_motor_rad_s / actuator_gear_ratio(act, k);
         config->max_delta_counts[k] = joint_rad_s * counts_per_rad;
-        /* 5000 rad/s^2: above anything a wheel or a steering axis of this robot reaches. */
-        config->max_accel_counts_s2[k] = 5000.0f * counts_per_rad;
+        /* 20000 rad/s^2: above what a wheel spinning free (slipping or lifted) reaches
+         * at full torque, 2 N m on 1.6e-4 kg m^2 = 12800 rad/s^2 for the default robot. */
+        config->max_accel_counts_s2[k] = 20000.0f * counts_per_rad;
     }
     config->delta_margin_counts = 8.0f;
     config->stuck_rate_rad_s = 0.5f;
