@@ -43,6 +43,7 @@ bool ctl_config_default(struct ctl_config *config, const struct robot_params *ro
     config->homing.phase_timeout_s = 20.0f;
     monitor_config_default(&config->monitor, act, &config->est);
     config->fault_hold_s = 0.3f;
+    config->least_floor_force = false;
     return true;
 }
 
@@ -467,8 +468,24 @@ static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_N
                                t[2] - g3_theta[2] * f_theta3 - (1.0f - g3_eta[2]) * f_phi3};
     struct distribution_map map;
     float tau_dist[DISTRIBUTION_NMOTOR] = {0.0f, 0.0f, 0.0f, 0.0f};
-    if (distribution_prepare(geom, false, &map)) {
+    if (distribution_prepare(geom, cfg->least_floor_force, &map)) {
         distribution_apply(&map, t_motors, 0.0f, tau_dist);
+        if (cfg->least_floor_force && map.has_null_dir) {
+            /* The quasi-static floor forces are tau/r (drive) and tau/d (steering):
+             * the null component c minimising sum (w tau)^2, w = 1/r or 1/d. */
+            const float wr = cfg->model.inv_r_1_m * cfg->model.inv_r_1_m;
+            const float wd = cfg->model.inv_d_1_m * cfg->model.inv_d_1_m;
+            const float w[DISTRIBUTION_NMOTOR] = {wr, wd, wr, wd};
+            float num = 0.0f, den = 0.0f;
+            for (unsigned k = 0; k < DISTRIBUTION_NMOTOR; k++) {
+                num += w[k] * map.null_dir[k] * tau_dist[k];
+                den += w[k] * map.null_dir[k] * map.null_dir[k];
+            }
+            const float c = den > 0.0f ? -num / den : 0.0f;
+            for (unsigned k = 0; k < DISTRIBUTION_NMOTOR; k++) {
+                tau_dist[k] += c * map.null_dir[k];
+            }
+        }
     }
 
     float gain[ACTUATOR_NPOWERED], offset[ACTUATOR_NPOWERED];

@@ -132,6 +132,13 @@ struct ctl_config {
     float stop_decel_1_s2; /**< path-time deceleration of a controlled stop */
     struct monitor_config monitor;
     float fault_hold_s; /**< after a fault's controlled stop, hold this long, then off */
+    /**
+     * The null-space choice of the four-motor distribution: false (default)
+     * minimum norm; true the least sum of squared floor forces, drive torque / r
+     * and steering torque / d (the internal-force regulation, docs/control.md).
+     * The two coincide when r = d, as on the default robot.
+     */
+    bool least_floor_force;
     struct {
         float steer_rate_rad_s;  /**< swivel rate of casters 1 and 2 while homing */
         float rate_gain_nm_s;    /**< steering rate servo, N m per rad/s */

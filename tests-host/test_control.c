@@ -408,6 +408,64 @@ static void saturated_command_keeps_its_direction(void **state)
     assert_true(out.telemetry.force[1] > 0.0f);
 }
 
+/* Torques of 20 steps accelerating from rest, with one null-space choice. */
+static void accelerate(float d_m, bool least_force, float tau[4], float force[3])
+{
+    struct robot_params robot;
+    robot_params_default(&robot);
+    robot.d_m = d_m;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    assert_true(ctl_config_default(&cfg, &robot, &act, true));
+    cfg.least_floor_force = least_force;
+    static struct ctl ctl;
+    const uint16_t counts[6] = {1, 2, 3, 4, 5, 6};
+    const float pose[3] = {0, 0, 0};
+    const float phi[3] = {0.3f, 1.2f, 2.0f}; /* a generic steering pose */
+    ctl_init(&ctl, &cfg, counts, pose, phi);
+    struct ctl_command cmd = {0};
+    cmd.seq = 1;
+    cmd.kind = CTL_CMD_VELOCITY;
+    cmd.velocity[0] = 0.2f;
+    cmd.velocity[1] = 0.1f;
+    cmd.velocity[2] = 0.3f;
+    struct ctl_outputs out;
+    for (int k = 0; k < 20; k++) {
+        step_with(&ctl, &cmd, &out);
+    }
+    memcpy(tau, out.telemetry.torque_nm, 4 * sizeof(float));
+    memcpy(force, out.telemetry.force, 3 * sizeof(float));
+}
+
+static void least_floor_force_lowers_the_floor_forces_for_the_same_force(void **state)
+{
+    (void)state;
+    float tau_mn[4], tau_lf[4], f_mn[3], f_lf[3];
+    /* d = 2 r: the floor force of a steering torque is tau / d, of a drive tau / r. */
+    accelerate(0.05f, false, tau_mn, f_mn);
+    accelerate(0.05f, true, tau_lf, f_lf);
+    const double r = 0.025, d = 0.05;
+    double floor_mn = 0.0, floor_lf = 0.0, diff = 0.0;
+    for (int k = 0; k < 4; k++) {
+        const double w = (k % 2 == 0) ? 1.0 / r : 1.0 / d;
+        floor_mn += (w * (double)tau_mn[k]) * (w * (double)tau_mn[k]);
+        floor_lf += (w * (double)tau_lf[k]) * (w * (double)tau_lf[k]);
+        diff += fabs((double)tau_mn[k] - (double)tau_lf[k]);
+    }
+    for (int a = 0; a < 3; a++) {
+        assert_float_equal(f_mn[a], f_lf[a], 1e-6f * (1.0f + fabsf(f_mn[a]))); /* same force */
+    }
+    assert_true(diff > 1e-4);                /* a different split ... */
+    assert_true(floor_lf < 0.99 * floor_mn); /* ... with smaller floor forces */
+    /* With r = d (the default robot) the two choices are the same. */
+    accelerate(0.025f, false, tau_mn, f_mn);
+    accelerate(0.025f, true, tau_lf, f_lf);
+    for (int k = 0; k < 4; k++) {
+        assert_float_equal(tau_lf[k], tau_mn[k], 1e-5f * (1.0f + fabsf(tau_mn[k])));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -421,6 +479,7 @@ int main(void)
         cmocka_unit_test(unhomed_robot_refuses_to_move),
         cmocka_unit_test(homing_that_never_sees_an_index_times_out_with_motors_off),
         cmocka_unit_test(saturated_command_keeps_its_direction),
+        cmocka_unit_test(least_floor_force_lowers_the_floor_forces_for_the_same_force),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -98,6 +98,12 @@ int cmd_sim(int argc, char **argv)
                 cli_error("sim: --stop-at takes seconds in (0, 3600]: '%.32s'", v);
                 return CLI_BAD_INPUT;
             }
+        } else if (strcmp(o, "--distribution") == 0) {
+            if (strcmp(v, "min-norm") != 0 && strcmp(v, "least-force") != 0) {
+                cli_error("sim: --distribution takes min-norm or least-force, not '%.32s'", v);
+                return CLI_BAD_INPUT;
+            }
+            opt.least_floor_force = strcmp(v, "least-force") == 0;
         } else if (strcmp(o, "--encoder-noise") == 0) {
             float n = 0.0f;
             if (!cli_parse_number(v, &n) || n < 0.0f || n > 100.0f || n != (float)(int)n) {

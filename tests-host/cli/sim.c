@@ -60,6 +60,7 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
                             options->controller_wheel_dynamics)) {
         return -1;
     }
+    config.least_floor_force = options->least_floor_force;
     struct plant_params plant_params;
     oracle_bridge_plant(&options->plant, &plant_params);
     plant_params.substep_s = options->plant_substep_s;

@@ -119,6 +119,7 @@ expect_bad "sim bad trajectory" "--trajectory takes circle or ellipse" -- sim --
 expect_bad "sim bad injection" "--inject takes KIND@SECONDS" -- sim --trajectory circle --inject meteor@1
 expect_bad "sim injection time" "--inject takes KIND@SECONDS" -- sim --trajectory circle --inject nan@-3
 expect_bad "sim bad noise" "--encoder-noise takes whole counts" -- sim --trajectory circle --encoder-noise 1.5
+expect_bad "sim bad distribution" "--distribution takes min-norm or least-force" -- sim --trajectory circle --distribution max
 expect_bad "info no board" "give exactly one of --qemu ELF and --device DEV" -- info
 expect_bad "replay no log" "no log given" -- replay
 expect_bad "sim bad rate" "--rate takes 100 to 20000 Hz" -- sim --trajectory circle --rate 5

@@ -97,6 +97,23 @@ expect_bad() {
     fi
 }
 expect_bad bad_plant sim --trajectory circle --plant ode
+# The null-space choice on a robot where it matters (d = 2 r): the
+# least-floor-force split against minimum norm, the slip ratio measured.
+offset=docs/examples/long-offset.params
+run lf_minnorm sim --trajectory ellipse --plant mujoco --params "$offset" --duration 10
+run lf_least sim --trajectory ellipse --plant mujoco --params "$offset" --duration 10 \
+    --distribution least-force
+wait
+ratio=$(awk -v a="$(field lf_least rms_slip_m_s)" -v b="$(field lf_minnorm rms_slip_m_s)" \
+    'BEGIN { if (b > 0) printf "%.3f", a / b }')
+if [ -n "$ratio" ] && awk -v r="$ratio" 'BEGIN { exit !(r <= 1.05) }' &&
+    [ "$(field lf_least fault)" = none ]; then
+    echo "ok    least-force / min-norm slip ratio on the ellipse, d = 2 r: $ratio (<= 1.05)"
+else
+    echo "FAIL  least-force slip ratio: $ratio: $(cat "$tmp/lf_least")"
+    fails=$((fails + 1))
+fi
+
 expect_bad slip_exact sim --trajectory circle --wheel-slip 5
 expect_bad slip_wheel sim --trajectory circle --plant mujoco --wheel-slip 5,4
 expect_bad step sim --trajectory circle --plant mujoco --mujoco-step 0.01
