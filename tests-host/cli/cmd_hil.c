@@ -7,7 +7,6 @@
  * (docs/pil.md). Every step goes to LOG (.oclog, docs/log-format.md).
  */
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
@@ -30,8 +29,9 @@ int cmd_hil(int argc, char **argv)
 {
     struct sim_options opt;
     sim_options_default(&opt);
-    const char *qemu = NULL, *device = NULL, *out_path = NULL, *csv_path = NULL;
-    unsigned baud = 460800;
+    const char *out_path = NULL, *csv_path = NULL;
+    struct hil_target target;
+    hil_target_default(&target);
     bool icount = true, have_trajectory = false;
     struct hil_run run;
     memset(&run, 0, sizeof(run));
@@ -42,17 +42,12 @@ int cmd_hil(int argc, char **argv)
             cli_error("hil: option '%.64s' needs a value", o);
             return CLI_BAD_INPUT;
         }
-        if (strcmp(o, "--qemu") == 0) {
-            qemu = v;
-        } else if (strcmp(o, "--device") == 0) {
-            device = v;
-        } else if (strcmp(o, "--baud") == 0) {
-            char *end = NULL;
-            const unsigned long b = strtoul(v, &end, 10);
-            if (end == v || *end != '\0' || b == 0 || b > 4000000ul) {
-                return usage_error("--baud takes a rate in bit/s");
-            }
-            baud = (unsigned)b;
+        const int taken = hil_target_option(&target, "hil", o, v, true);
+        if (taken < 0) {
+            return CLI_BAD_INPUT;
+        }
+        if (taken > 0) {
+            continue;
         } else if (strcmp(o, "--trajectory") == 0) {
             if (strcmp(v, "circle") != 0 && strcmp(v, "ellipse") != 0) {
                 return usage_error("--trajectory takes circle or ellipse");
@@ -94,7 +89,7 @@ int cmd_hil(int argc, char **argv)
             return CLI_BAD_INPUT;
         }
     }
-    if ((qemu == NULL) == (device == NULL)) {
+    if ((target.qemu_elf == NULL) == (target.device == NULL)) {
         return usage_error("give exactly one of --qemu and --device");
     }
     if (!have_trajectory || out_path == NULL) {
@@ -112,14 +107,11 @@ int cmd_hil(int argc, char **argv)
         return CLI_BAD_INPUT;
     }
     static struct hil_link link;
-    const int opened = qemu != NULL ? hil_link_open_qemu(&link, qemu, icount)
-                                    : hil_link_open_device(&link, device, baud);
-    if (opened != 0) {
+    if (hil_target_open(&target, "hil", icount, &link) != 0) {
         fclose(log);
         if (csv != NULL) {
             fclose(csv);
         }
-        cli_error("hil: %s", link.error);
         return CLI_BAD_INPUT;
     }
     run.link = &link;

@@ -4,7 +4,6 @@
  * crashed last boot when there is one (PROTO_FAULT_REPORT).
  */
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
@@ -12,8 +11,8 @@
 
 int cmd_info(int argc, char **argv)
 {
-    const char *qemu = NULL, *device = NULL;
-    unsigned baud = 460800;
+    struct hil_target target;
+    hil_target_default(&target);
     for (int i = 0; i < argc; i += 2) {
         const char *o = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -21,25 +20,17 @@ int cmd_info(int argc, char **argv)
             cli_error("info: option '%.64s' needs a value", o);
             return CLI_BAD_INPUT;
         }
-        if (strcmp(o, "--qemu") == 0) {
-            qemu = v;
-        } else if (strcmp(o, "--device") == 0) {
-            device = v;
-        } else if (strcmp(o, "--baud") == 0) {
-            baud = (unsigned)strtoul(v, NULL, 10);
-        } else {
+        const int taken = hil_target_option(&target, "info", o, v, true);
+        if (taken < 0) {
+            return CLI_BAD_INPUT;
+        }
+        if (taken == 0) {
             cli_error("info: unknown option '%.64s'", o);
             return CLI_BAD_INPUT;
         }
     }
-    if ((qemu == NULL) == (device == NULL)) {
-        cli_error("info: give exactly one of --qemu ELF and --device DEV");
-        return CLI_BAD_INPUT;
-    }
     static struct hil_link link;
-    if ((qemu != NULL ? hil_link_open_qemu(&link, qemu, false)
-                      : hil_link_open_device(&link, device, baud)) != 0) {
-        cli_error("info: %s", link.error);
+    if (hil_target_open(&target, "info", false, &link) != 0) {
         return CLI_BAD_INPUT;
     }
     struct proto_frame f;

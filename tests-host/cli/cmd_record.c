@@ -5,7 +5,6 @@
  * --duration) it has been silent for 5 s.
  */
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include <time.h>
@@ -16,8 +15,9 @@
 
 int cmd_record(int argc, char **argv)
 {
-    const char *device = NULL, *out_path = NULL;
-    unsigned baud = 460800;
+    const char *out_path = NULL;
+    struct hil_target target;
+    hil_target_default(&target);
     float duration_s = 0.0f;
     for (int i = 0; i < argc; i += 2) {
         const char *o = argv[i];
@@ -26,12 +26,14 @@ int cmd_record(int argc, char **argv)
             cli_error("record: option '%.64s' needs a value", o);
             return CLI_BAD_INPUT;
         }
-        if (strcmp(o, "--device") == 0) {
-            device = v;
+        const int taken = hil_target_option(&target, "record", o, v, false);
+        if (taken < 0) {
+            return CLI_BAD_INPUT;
+        }
+        if (taken > 0) {
+            continue;
         } else if (strcmp(o, "--out") == 0) {
             out_path = v;
-        } else if (strcmp(o, "--baud") == 0) {
-            baud = (unsigned)strtoul(v, NULL, 10);
         } else if (strcmp(o, "--duration") == 0) {
             if (!cli_parse_number(v, &duration_s) || duration_s <= 0.0f || duration_s > 86400.0f) {
                 cli_error("record: --duration takes seconds in (0, 86400]: '%.32s'", v);
@@ -42,13 +44,12 @@ int cmd_record(int argc, char **argv)
             return CLI_BAD_INPUT;
         }
     }
-    if (device == NULL || out_path == NULL) {
+    if (target.device == NULL || out_path == NULL) {
         cli_error("record: --device and --out are needed");
         return CLI_BAD_INPUT;
     }
     static struct hil_link link;
-    if (hil_link_open_device(&link, device, baud) != 0) {
-        cli_error("record: %s", link.error);
+    if (hil_target_open(&target, "record", false, &link) != 0) {
         return CLI_BAD_INPUT;
     }
     FILE *log = fopen(out_path, "wb");

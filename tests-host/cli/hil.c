@@ -12,7 +12,10 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <stdlib.h>
+
 #include "app_config.h"
+#include "cli.h"
 
 static void link_init(struct hil_link *link)
 {
@@ -46,39 +49,27 @@ int hil_link_open_qemu(struct hil_link *link, const char *elf, bool icount)
         dup2(from_board[1], 1);
         close(to_board[1]);
         close(from_board[0]);
-        char *const argv_icount[] = {"qemu-system-arm",
-                                     "-M",
-                                     "netduinoplus2",
-                                     "-nodefaults",
-                                     "-display",
-                                     "none",
-                                     "-monitor",
-                                     "none",
-                                     "-serial",
-                                     "none",
-                                     "-semihosting-config",
-                                     "enable=on,target=native",
-                                     "-icount",
-                                     "shift=0",
-                                     "-kernel",
-                                     (char *)elf,
-                                     NULL};
-        char *const argv_plain[] = {"qemu-system-arm",
-                                    "-M",
-                                    "netduinoplus2",
-                                    "-nodefaults",
-                                    "-display",
-                                    "none",
-                                    "-monitor",
-                                    "none",
-                                    "-serial",
-                                    "none",
-                                    "-semihosting-config",
-                                    "enable=on,target=native",
-                                    "-kernel",
-                                    (char *)elf,
-                                    NULL};
-        execvp("qemu-system-arm", icount ? argv_icount : argv_plain);
+        char *argv_qemu[] = {"qemu-system-arm",
+                             "-M",
+                             "netduinoplus2",
+                             "-nodefaults",
+                             "-display",
+                             "none",
+                             "-monitor",
+                             "none",
+                             "-serial",
+                             "none",
+                             "-semihosting-config",
+                             "enable=on,target=native",
+                             "-kernel",
+                             (char *)elf,
+                             "-icount", /* the instruction counter (docs/pil.md) */
+                             "shift=0",
+                             NULL};
+        if (!icount) {
+            argv_qemu[14] = NULL;
+        }
+        execvp("qemu-system-arm", argv_qemu);
         fprintf(stderr, "omnicaster: qemu-system-arm: %s (make deps installs it)\n",
                 strerror(errno));
         _exit(127);
@@ -105,6 +96,50 @@ static speed_t baud_code(unsigned baud)
     default:
         return B0;
     }
+}
+
+void hil_target_default(struct hil_target *target)
+{
+    target->qemu_elf = NULL;
+    target->device = NULL;
+    target->baud = 460800u;
+}
+
+int hil_target_option(struct hil_target *target, const char *cmd, const char *opt,
+                      const char *value, bool qemu_allowed)
+{
+    if (qemu_allowed && strcmp(opt, "--qemu") == 0) {
+        target->qemu_elf = value;
+    } else if (strcmp(opt, "--device") == 0) {
+        target->device = value;
+    } else if (strcmp(opt, "--baud") == 0) {
+        char *end = NULL;
+        const unsigned long b = strtoul(value, &end, 10);
+        if (end == value || *end != '\0' || b == 0 || b > 4000000ul) {
+            cli_error("%s: --baud takes a rate in bit/s: '%.32s'", cmd, value);
+            return -1;
+        }
+        target->baud = (unsigned)b;
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+int hil_target_open(const struct hil_target *target, const char *cmd, bool icount,
+                    struct hil_link *link)
+{
+    if ((target->qemu_elf == NULL) == (target->device == NULL)) {
+        cli_error("%s: give exactly one of --qemu ELF and --device DEV", cmd);
+        return -1;
+    }
+    const int opened = target->qemu_elf != NULL
+                           ? hil_link_open_qemu(link, target->qemu_elf, icount)
+                           : hil_link_open_device(link, target->device, target->baud);
+    if (opened != 0) {
+        cli_error("%s: %s", cmd, link->error);
+    }
+    return opened;
 }
 
 int hil_link_open_device(struct hil_link *link, const char *path, unsigned baud)

@@ -31,6 +31,30 @@ struct hil_link {
     FILE *record; /**< when set, every frame received is logged as an OCLOG_RECORD_FRAME */
 };
 
+/** Which board a command talks to: --qemu ELF, or --device DEV [--baud N]. */
+struct hil_target {
+    const char *qemu_elf;
+    const char *device;
+    unsigned baud; /**< default 460800, the board's */
+};
+
+void hil_target_default(struct hil_target *target);
+
+/**
+ * Take option @p opt with value @p value if it is one of --qemu (only when
+ * @p qemu_allowed), --device, --baud. @return 1 taken, 0 not one of them,
+ * -1 a bad value (the message, prefixed with @p cmd, is printed).
+ */
+int hil_target_option(struct hil_target *target, const char *cmd, const char *opt,
+                      const char *value, bool qemu_allowed);
+
+/**
+ * Open the link to @p target: exactly one of QEMU and a device must be given.
+ * @return 0, or -1 after printing a one-line message prefixed with @p cmd.
+ */
+int hil_target_open(const struct hil_target *target, const char *cmd, bool icount,
+                    struct hil_link *link);
+
 /** Start QEMU on @p elf (with -icount shift=0 when @p icount). @return 0 or -1 (error set). */
 int hil_link_open_qemu(struct hil_link *link, const char *elf, bool icount);
 
