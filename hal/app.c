@@ -189,8 +189,11 @@ void app_control_tick(struct app *app)
         app->mailbox_done_seq = app->taken_mailbox_seq;
     }
 
-    app->snapshot = out;
-    app->snapshot_tick = app->tick_count;
+    if (app->telemetry_ticks != 0u) {
+        /* Only telemetry reads the snapshot: no copy while it is off (HIL runs). */
+        app->snapshot = out;
+        app->snapshot_tick = app->tick_count;
+    }
     const uint32_t cycles = hal_cycles() - t0;
     app->cycles_last = cycles;
     if (cycles > app->cycles_max) {

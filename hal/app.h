@@ -104,7 +104,7 @@ struct app {
     /* Main loop only. */
     struct proto_parser parser;
     uint8_t tx_seq;
-    uint32_t telemetry_ticks;
+    volatile uint32_t telemetry_ticks; /**< written by the main loop, read by the tick */
     uint32_t last_telemetry_tick;
     uint32_t last_status_tick;
     uint32_t last_fed_tick;
