@@ -204,7 +204,8 @@ $(FUZZDIR)/fuzz_frame: tests-host/fuzz/fuzz_frame.c hal/protocol.c
 $(FUZZDIR)/fuzz_app: tests-host/fuzz/fuzz_app.c hal/app.c tests-host/fake_hal.c $(LIB_SRC) \
 	$(PROTO_SRC)
 $(FUZZDIR)/fuzz_log: tests-host/fuzz/fuzz_log.c tests-host/cli/replay.c tests-host/cli/oclog.c \
-	tests-host/cli/hil.c $(LIB_SRC) $(PROTO_SRC)
+	tests-host/cli/hil.c tests-host/cli/cli.c tests-host/cli/params_file.c tests-host/cli/textio.c \
+	$(LIB_SRC) $(PROTO_SRC)
 $(FUZZDIR)/fuzz_params: tests-host/fuzz/fuzz_params.c tests-host/cli/params_file.c \
 	tests-host/cli/textio.c $(LIB_SRC)
 $(FUZZDIR)/fuzz_csv: tests-host/fuzz/fuzz_csv.c tests-host/cli/textio.c
