@@ -1,0 +1,27 @@
+#!/bin/sh
+# Profile of the control step in QEMU: runs omnicaster hil for a few steps
+# with QEMU tracing every guest instruction, then step_profile.py counts them
+# by function and source line. A developer's tool (docs/step-cost.md).
+# Usage: profile_step.sh [circle|ellipse] [duration_s] [lines]
+set -eu
+trajectory=${1:-circle}
+duration=${2:-0.05}
+lines=${3:-40}
+root=$(cd "$(dirname "$0")/../.." && pwd)
+elf="$root/build/target/omnicaster-qemu.elf"
+cli="$root/build/host/omnicaster"
+for f in "$elf" "$cli"; do
+    [ -e "$f" ] || { echo "profile_step.sh: $f missing (make firmware host)" >&2; exit 2; }
+done
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+qemu=$(command -v qemu-system-arm) || { echo "profile_step.sh: no qemu-system-arm (make deps)" >&2; exit 2; }
+# omnicaster hil starts qemu-system-arm from PATH: this one adds the trace.
+cat >"$work/qemu-system-arm" <<WRAP
+#!/bin/sh
+exec "$qemu" "\$@" -singlestep -d exec,nochain -D "$work/trace.log"
+WRAP
+chmod +x "$work/qemu-system-arm"
+PATH="$work:$PATH" "$cli" hil --qemu "$elf" --trajectory "$trajectory" --duration "$duration" \
+    --out "$work/run.oclog"
+python3 "$root/tests-host/tools/step_profile.py" "$elf" "$work/trace.log" --lines "$lines"
