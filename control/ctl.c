@@ -434,9 +434,7 @@ static void control_law(const struct ctl *ctl, float t[3])
     /* Body-frame components: a_body = nu_dot + w x v. */
     const float nu_dot[3] = {c * ax_w + s * ay_w + nu[2] * nu[1],
                              -s * ax_w + c * ay_w - nu[2] * nu[0], alpha};
-    struct dyn_terms terms;
-    dyn_evaluate_geometry(&ctl->config->model, &ctl->est.geom, nu, ctl->est.chain_rates, &terms);
-    dyn_force(&terms, nu_dot, t);
+    dyn_force_geometry(&ctl->config->model, &ctl->est.geom, nu, ctl->est.chain_rates, nu_dot, t);
 }
 
 /*

@@ -34,6 +34,9 @@
 /** Constants derived from the actuator parameters and the observer bandwidth. */
 struct estimator_config {
     int32_t counts_per_rev[ACTUATOR_NJOINT]; /**< per joint revolution */
+    /** counts_per_rev / 4 when it divides, else 0 (the steering trig then
+     * reduces the float angle, fmath_sincosf(), instead of the count) */
+    int32_t quarter_counts[ACTUATOR_NJOINT];
     float rad_per_count[ACTUATOR_NJOINT];
     float steer_index_rad[ROBOT_NCHAIN];
     float observer_bandwidth_rad_s; /**< w_n, capped per step at ESTIMATOR_MAX_WN_DT / dt */
@@ -42,9 +45,11 @@ struct estimator_config {
 
 /** One joint's observer. */
 struct estimator_joint {
-    uint16_t last_count;  /**< raw counter at the previous step */
-    int32_t pos_counts;   /**< measured position, [0, counts_per_rev) */
-    float est_pos_counts; /**< observer position, [0, counts_per_rev) */
+    uint16_t last_count; /**< raw counter at the previous step */
+    int32_t pos_counts;  /**< measured position, [0, counts_per_rev) */
+    /** observer position minus the measured one, counts: small, so the
+     * observer keeps its resolution at any angle and never wraps */
+    float est_lead_counts;
     float est_vel_counts_s;
 };
 
@@ -64,6 +69,9 @@ struct estimator {
     struct kin_geometry geom;       /**< of phi_rad (set by estimator_update()) */
     float chain_rates[ROBOT_NCHAIN][3]; /**< joint rates of nu (kin_geometry_rates()) */
     bool valid;                         /**< false when the fit failed (non-finite) */
+    float gains_dt_s;   /**< the period the observer gains below are for (0: none yet) */
+    float obs_keep;     /**< 1 - 2 w_n dt: share of the predicted error kept */
+    float obs_vel_gain; /**< w_n^2 dt, 1/s */
 };
 
 /**

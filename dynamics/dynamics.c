@@ -8,14 +8,22 @@ void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *j
     dyn_evaluate_geometry(model, &jac->geom, nu, rates, terms);
 }
 
-void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geometry *geom,
-                           const float nu[3], const float rates[ROBOT_NCHAIN][3],
-                           struct dyn_terms *terms)
+/* I_uu (packed) and h at the configuration @p geom: the body of dyn_evaluate_geometry(). */
+static inline void terms_packed(const struct robot_model *model, const struct kin_geometry *geom,
+                                const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                                float i_uu[SYM3_N], float h[3])
 {
     const float m_p = model->m_platform_kg;
-    float i_uu[SYM3_N] = {m_p, 0.0f, 0.0f, m_p, 0.0f, model->i_platform_z_kgm2};
+    i_uu[SYM3_00] = m_p;
+    i_uu[SYM3_01] = 0.0f;
+    i_uu[SYM3_02] = 0.0f;
+    i_uu[SYM3_11] = m_p;
+    i_uu[SYM3_12] = 0.0f;
+    i_uu[SYM3_22] = model->i_platform_z_kgm2;
     /* The platform's acceleration in body components carries w x v. */
-    float h[3] = {-m_p * nu[2] * nu[1], m_p * nu[2] * nu[0], 0.0f};
+    h[0] = -m_p * nu[2] * nu[1];
+    h[1] = m_p * nu[2] * nu[0];
+    h[2] = 0.0f;
 
     if (model->wheel_dynamics) {
         /* sum_i I_eta g_eta g_eta^T + I_theta g_theta g_theta^T + I_phi g_phi g_phi^T */
@@ -53,6 +61,14 @@ void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geo
             h[2] += q_phi;
         }
     }
+}
+
+void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geometry *geom,
+                           const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                           struct dyn_terms *terms)
+{
+    float i_uu[SYM3_N], h[3];
+    terms_packed(model, geom, nu, rates, i_uu, h);
     const float full[3][3] = {{i_uu[SYM3_00], i_uu[SYM3_01], i_uu[SYM3_02]},
                               {i_uu[SYM3_01], i_uu[SYM3_11], i_uu[SYM3_12]},
                               {i_uu[SYM3_02], i_uu[SYM3_12], i_uu[SYM3_22]}};
@@ -61,6 +77,18 @@ void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geo
             terms->i_uu[a][b] = full[a][b];
         }
         terms->h[a] = h[a];
+    }
+}
+
+void dyn_force_geometry(const struct robot_model *model, const struct kin_geometry *geom,
+                        const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                        const float nu_dot[3], float t[3])
+{
+    float i_uu[SYM3_N], h[3];
+    terms_packed(model, geom, nu, rates, i_uu, h);
+    sym3_mul_vec(i_uu, nu_dot, t);
+    for (int a = 0; a < 3; a++) {
+        t[a] += h[a];
     }
 }
 

@@ -39,6 +39,15 @@ void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geo
                            const float nu[3], const float rates[ROBOT_NCHAIN][3],
                            struct dyn_terms *terms);
 
+/**
+ * T = I_uu nu_dot + h at the configuration @p geom, without forming the
+ * terms: dyn_evaluate_geometry() then dyn_force(), bit for bit, for the
+ * control step. Context: ISR-safe.
+ */
+void dyn_force_geometry(const struct robot_model *model, const struct kin_geometry *geom,
+                        const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                        const float nu_dot[3], float t[3]);
+
 /** T = I_uu nu_dot + h. Context: ISR-safe. */
 void dyn_force(const struct dyn_terms *terms, const float nu_dot[3], float t[3]);
 

@@ -153,6 +153,23 @@ static float cos_poly(float r, float r_lo)
            (r * r_lo + r2 * (0.5f - r2 * (FMATH_COS_C1 + r2 * (FMATH_COS_C2 + r2 * FMATH_COS_C3))));
 }
 
+/* Quadrant q turns (sin r, cos r) = (s, c) by q quarter turns:
+ * q=0 (s, c), q=1 (c, -s), q=2 (-s, -c), q=3 (-c, s). */
+static inline void quadrant_turn(uint32_t quadrant, float s, float c, float *sin_out,
+                                 float *cos_out)
+{
+    float sin_v = ((quadrant & 1u) != 0u) ? c : s;
+    float cos_v = ((quadrant & 1u) != 0u) ? s : c;
+    if ((quadrant & 2u) != 0u) {
+        sin_v = -sin_v;
+    }
+    if (((quadrant + 1u) & 2u) != 0u) {
+        cos_v = -cos_v;
+    }
+    *sin_out = sin_v;
+    *cos_out = cos_v;
+}
+
 /* The body of fmath_sincosf(), inline so that fmath_sincosf_n() loads its
  * constants once for several angles. */
 static inline void sincos_inline(float x_rad, float *sin_out, float *cos_out)
@@ -166,21 +183,7 @@ static inline void sincos_inline(float x_rad, float *sin_out, float *cos_out)
     float r;
     float r_lo;
     uint32_t quadrant = reduce_pio2(x_rad, &r, &r_lo);
-    float s = sin_poly(r, r_lo);
-    float c = cos_poly(r, r_lo);
-
-    /* Quadrant q turns (sin r, cos r) by q quarter turns:
-     * q=0 (s, c), q=1 (c, -s), q=2 (-s, -c), q=3 (-c, s). */
-    float sin_v = ((quadrant & 1u) != 0u) ? c : s;
-    float cos_v = ((quadrant & 1u) != 0u) ? s : c;
-    if ((quadrant & 2u) != 0u) {
-        sin_v = -sin_v;
-    }
-    if (((quadrant + 1u) & 2u) != 0u) {
-        cos_v = -cos_v;
-    }
-    *sin_out = sin_v;
-    *cos_out = cos_v;
+    quadrant_turn(quadrant, sin_poly(r, r_lo), cos_poly(r, r_lo), sin_out, cos_out);
 }
 
 void fmath_sincosf(float x_rad, float *sin_out, float *cos_out)
@@ -192,6 +195,21 @@ void fmath_sincosf3(const float x_rad[3], float sin_out[3], float cos_out[3])
 {
     for (int i = 0; i < 3; i++) {
         sincos_inline(x_rad[i], &sin_out[i], &cos_out[i]);
+    }
+}
+
+void fmath_sincos_quadrant3(const float r_rad[3], const uint32_t quadrant[3], float sin_out[3],
+                            float cos_out[3])
+{
+    for (int i = 0; i < 3; i++) {
+        /* sin_poly() and cos_poly() with r_lo = 0, written out: r * 0 is not
+         * 0 for every float, so the compiler keeps it unless it is not there. */
+        const float r = r_rad[i];
+        const float r2 = r * r;
+        const float s = r + (r * r2) * (FMATH_SIN_S1 + r2 * (FMATH_SIN_S2 + r2 * FMATH_SIN_S3));
+        const float c =
+            1.0f - r2 * (0.5f - r2 * (FMATH_COS_C1 + r2 * (FMATH_COS_C2 + r2 * FMATH_COS_C3)));
+        quadrant_turn(quadrant[i], s, c, &sin_out[i], &cos_out[i]);
     }
 }
 
@@ -274,7 +292,7 @@ float fmath_atan2f(float y, float x)
     return ((bits_of(y) & FMATH_SIGN_MASK) != 0u) ? -angle : angle;
 }
 
-float fmath_wrap_pi(float angle_rad)
+float fmath_wrap_pi_outside(float angle_rad)
 {
     if (angle_rad >= -FMATH_PI_HI && angle_rad < FMATH_PI_HI) {
         return angle_rad;

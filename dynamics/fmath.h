@@ -111,6 +111,15 @@ void fmath_sincosf(float x_rad, float *sin_out, float *cos_out);
  * ISR-safe. */
 void fmath_sincosf3(const float x_rad[3], float sin_out[3], float cos_out[3]);
 
+/* Sine and cosine of quadrant[i] * pi/2 + r_rad[i], i = 0..2, for angles
+ * whose reduction the caller made exactly (an encoder count: whole quarter
+ * turns plus a remainder, in integers). r_rad: [-0.8, 0.8] (required, not
+ * checked: the caller's reduction guarantees it); quadrant: any, used
+ * modulo 4. Error: the polynomials of fmath_sincosf(),
+ * about 1 ulp in sin and cos (test_fmath measures it). ISR-safe. */
+void fmath_sincos_quadrant3(const float r_rad[3], const uint32_t quadrant[3], float sin_out[3],
+                            float cos_out[3]);
+
 /* Sine. Same domain, error and special cases as fmath_sincosf, and the
  * same bits as its sin_out. x_rad: angle [rad]. ISR-safe. */
 float fmath_sinf(float x_rad);
@@ -138,7 +147,20 @@ float fmath_atan2f(float y, float x);
  * float steps of angle_rad (measured 0.5000023). Larger finite angles,
  * whose float spacing is 2 rad or more and so hold no phase, return 0.
  * +-Inf and NaN return NaN. ISR-safe. */
-float fmath_wrap_pi(float angle_rad);
+static inline float fmath_wrap_pi(float angle_rad);
+
+/* fmath_wrap_pi() of an angle outside [-pi, pi) (any angle gives the same
+ * result); fmath_wrap_pi() tests the interval inline first. ISR-safe. */
+float fmath_wrap_pi_outside(float angle_rad);
+
+static inline float fmath_wrap_pi(float angle_rad)
+{
+    /* The float pi, 0x1.921fb6p+1. */
+    if (angle_rad >= -3.141592741e+0f && angle_rad < 3.141592741e+0f) {
+        return angle_rad;
+    }
+    return fmath_wrap_pi_outside(angle_rad);
+}
 
 /* Length of the vector (x, y), sqrt(x^2 + y^2), without intermediate
  * overflow or underflow.

@@ -279,53 +279,104 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     return ls->ok;
 }
 
+/* rhs = sum r g_theta (r theta_dot) + w d g_phi (w d phi_dot), g_phi = e_z - g_eta */
+static inline void ls_rhs(const struct kin_ls *ls, const float eta[3], const float theta[3],
+                          float theta_dot, float phi_dot, float rhs[3])
+{
+    const float wheel = ls->wheel_sq_m2 * theta_dot;
+    const float steer = ls->steer_sq_m2 * phi_dot;
+    rhs[0] += theta[0] * wheel - eta[0] * steer;
+    rhs[1] += theta[1] * wheel - eta[1] * steer;
+    rhs[2] += theta[2] * wheel + (1.0f - eta[2]) * steer;
+}
+
+/* nu = N^-1 rhs, zero and false if not finite (or the fit failed). */
+static inline bool ls_finish(const struct kin_ls *ls, const float rhs[3], float nu[3])
+{
+    float x[3] = {0.0f, 0.0f, 0.0f};
+    bool ok = ls->ok;
+    if (ok) {
+        sym3_mul_vec(ls->normal_inv, rhs, x);
+        ok = fmath_isfinitef(x[0] + x[1] + x[2]);
+    }
+    for (int a = 0; a < 3; a++) {
+        nu[a] = ok ? x[a] : 0.0f;
+    }
+    return ok;
+}
+
+/* The joint rates of the fitted @p nu, and the weighted residual of the measurements. */
+static inline void ls_residual(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
+                               const float phi_dot_rad_s[ROBOT_NCHAIN], const float nu_in[3],
+                               bool ok, float *residual_m_s, float rates[ROBOT_NCHAIN][3])
+{
+    /* Locals: the outputs might alias the inputs, which would force reloads. */
+    const struct kin_geometry *geom = ls->geom;
+    const float nu[3] = {nu_in[0], nu_in[1], nu_in[2]};
+    float fit[ROBOT_NCHAIN][3];
+    float sum_sq = 0.0f;
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        const float eta_dot = vec3_dot(geom->g_eta[i], nu);
+        const float theta_fit = vec3_dot(geom->g_theta[i], nu);
+        const float phi_fit = nu[2] - eta_dot;
+        /* A chain left out of the fit has zero rows: its measurements are all residual. */
+        const bool used = ls->use_chain[i];
+        const float e_wheel = theta_dot_rad_s[i] - (used ? theta_fit : 0.0f);
+        const float e_steer = phi_dot_rad_s[i] - (used ? phi_fit : 0.0f);
+        sum_sq += ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
+        fit[i][KIN_ETA] = ok ? eta_dot : 0.0f; /* not the rows times zero: NaN rows stay NaN */
+        fit[i][KIN_THETA] = ok ? theta_fit : 0.0f;
+        fit[i][KIN_PHI] = ok ? phi_fit : 0.0f;
+    }
+    if (residual_m_s != NULL) {
+        *residual_m_s = ok ? fmath_sqrtf(sum_sq) : 0.0f;
+    }
+    if (rates != NULL) {
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            for (int j = 0; j < 3; j++) {
+                rates[i][j] = fit[i][j];
+            }
+        }
+    }
+}
+
 bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
                   const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s,
                   float rates[ROBOT_NCHAIN][3])
 {
     const struct kin_geometry *geom = ls->geom;
-    /* rhs = sum r g_theta (r theta_dot) + w d g_phi (w d phi_dot), g_phi = e_z - g_eta */
     float rhs[3] = {0.0f, 0.0f, 0.0f};
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         if (ls->use_chain[i]) {
-            const float *eta = geom->g_eta[i];
-            const float *theta = geom->g_theta[i];
-            const float wheel = ls->wheel_sq_m2 * theta_dot_rad_s[i];
-            const float steer = ls->steer_sq_m2 * phi_dot_rad_s[i];
-            rhs[0] += theta[0] * wheel - eta[0] * steer;
-            rhs[1] += theta[1] * wheel - eta[1] * steer;
-            rhs[2] += theta[2] * wheel + (1.0f - eta[2]) * steer;
+            ls_rhs(ls, geom->g_eta[i], geom->g_theta[i], theta_dot_rad_s[i], phi_dot_rad_s[i], rhs);
         }
     }
-    bool ok = ls->ok;
-    if (ok) {
-        sym3_mul_vec(ls->normal_inv, rhs, nu);
-        ok = fmath_isfinitef(nu[0]) && fmath_isfinitef(nu[1]) && fmath_isfinitef(nu[2]);
+    const bool ok = ls_finish(ls, rhs, nu);
+    if (residual_m_s != NULL || rates != NULL) {
+        ls_residual(ls, theta_dot_rad_s, phi_dot_rad_s, nu, ok, residual_m_s, rates);
     }
-    if (!ok) {
-        nu[0] = nu[1] = nu[2] = 0.0f;
-    }
-    if (residual_m_s == NULL && rates == NULL) {
-        return ok;
-    }
-    float fit[ROBOT_NCHAIN][3];
-    kin_geometry_rates(geom, nu, fit);
-    float sum_sq = 0.0f;
+    return ok;
+}
+
+bool kin_ls_solve_pair(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
+                       const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s,
+                       float rates[ROBOT_NCHAIN][3], const float d_theta_rad[ROBOT_NCHAIN],
+                       const float d_phi_rad[ROBOT_NCHAIN], float disp[3], bool *disp_ok)
+{
+    const struct kin_geometry *geom = ls->geom;
+    float rhs[3] = {0.0f, 0.0f, 0.0f};
+    float rhs_d[3] = {0.0f, 0.0f, 0.0f};
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        /* A chain left out of the fit has zero rows: its measurements are all residual. */
-        const bool used = ls->use_chain[i];
-        const float e_wheel = theta_dot_rad_s[i] - (used ? fit[i][KIN_THETA] : 0.0f);
-        const float e_steer = phi_dot_rad_s[i] - (used ? fit[i][KIN_PHI] : 0.0f);
-        sum_sq += ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
-        if (rates != NULL) {
-            for (int j = 0; j < 3; j++) {
-                rates[i][j] = ok ? fit[i][j] : 0.0f;
-            }
+        if (ls->use_chain[i]) {
+            const float eta[3] = {geom->g_eta[i][0], geom->g_eta[i][1], geom->g_eta[i][2]};
+            const float theta[3] = {geom->g_theta[i][0], geom->g_theta[i][1], geom->g_theta[i][2]};
+            ls_rhs(ls, eta, theta, theta_dot_rad_s[i], phi_dot_rad_s[i], rhs);
+            ls_rhs(ls, eta, theta, d_theta_rad[i], d_phi_rad[i], rhs_d);
         }
     }
-    if (residual_m_s != NULL) {
-        *residual_m_s = ok ? fmath_sqrtf(sum_sq) : 0.0f;
-    }
+    *disp_ok = ls_finish(ls, rhs_d, disp);
+    const bool ok = ls_finish(ls, rhs, nu);
+    ls_residual(ls, theta_dot_rad_s, phi_dot_rad_s, nu, ok, residual_m_s, rates);
     return ok;
 }
 

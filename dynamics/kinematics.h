@@ -186,4 +186,16 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
                   const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s,
                   float rates[ROBOT_NCHAIN][3]);
 
+/**
+ * kin_ls_solve() of the measured rates, with their residual and joint rates,
+ * and of the step's increments @p d_theta_rad, @p d_phi_rad (the odometry's
+ * displacement @p disp, its success in @p disp_ok), in one pass over the
+ * rows: the same bits as two kin_ls_solve() calls.
+ * @return the rates' fit succeeded. Context: ISR-safe.
+ */
+bool kin_ls_solve_pair(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
+                       const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s,
+                       float rates[ROBOT_NCHAIN][3], const float d_theta_rad[ROBOT_NCHAIN],
+                       const float d_phi_rad[ROBOT_NCHAIN], float disp[3], bool *disp_ok);
+
 #endif /* OMNICASTER_KINEMATICS_H */

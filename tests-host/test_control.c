@@ -88,6 +88,50 @@ static void wheel_through_many_counter_wraps_has_no_estimate_jump(void **state)
     assert_true(pos == 0 || pos == f.cfg.counts_per_rev[0] - 1);
 }
 
+/*
+ * The steering sin/cos come from the integer count (whole quarter turns and a
+ * remainder): within 1.5e-7 of the double sin/cos of the count's centre over
+ * turns of every steering joint, for a count per turn divisible by 4; one
+ * that is not takes the float angle through fmath_sincosf(), within 4e-7.
+ */
+static void steering_trig_from_counts_matches_double(void **state)
+{
+    (void)state;
+    const float motor_counts[2] = {4096.0f, 4095.0f}; /* 204800 and 204750 per steering turn */
+    for (int variant = 0; variant < 2; variant++) {
+        struct fixture f;
+        make_fixture(&f);
+        f.act.counts_per_motor_rev = motor_counts[variant];
+        estimator_configure(&f.cfg, &f.act, 190.0f);
+        const int32_t n = f.cfg.counts_per_rev[1];
+        assert_int_equal(f.cfg.quarter_counts[1], variant == 0 ? n / 4 : 0);
+        uint16_t counts[6] = {0, 0, 0, 0, 0, 0};
+        const float pose[3] = {0, 0, 0}, phi[3] = {0.0f, 2.0f, -1.0f};
+        struct estimator est;
+        estimator_init(&est, &f.cfg, counts, pose, phi);
+        const uint16_t idx[6] = {0};
+        double worst = 0.0;
+        /* 3 steering turns in steps of 997 counts, each joint from its own start. */
+        for (int step = 0; step < 3 * n / 997; step++) {
+            for (int i = 0; i < 3; i++) {
+                counts[2 * i + 1] = (uint16_t)(counts[2 * i + 1] + 997u);
+            }
+            estimator_update(&est, &f.cfg, &f.model, counts, 0, idx, 1e-3f);
+            for (int i = 0; i < 3; i++) {
+                const int32_t c =
+                    (est.joint[2 * i + 1].pos_counts + est.steer_offset_counts[i]) % n;
+                const double a = ((double)c + 0.5) * 2.0 * M_PI / (double)n;
+                worst = fmax(worst, fabs((double)est.trig.sin_phi[i] - sin(a)));
+                worst = fmax(worst, fabs((double)est.trig.cos_phi[i] - cos(a)));
+                assert_true(fabs((double)est.phi_rad[i] - remainder(a, 2.0 * M_PI)) < 4e-7);
+            }
+        }
+        print_message("%d counts a turn: steering sin/cos max error %.3g\n", n, worst);
+        /* The fallback reduces the rounded float angle: up to half its ulp near pi more. */
+        assert_true(worst < (variant == 0 ? 1.5e-7 : 4e-7));
+    }
+}
+
 static void steering_index_homes_the_absolute_angle(void **state)
 {
     (void)state;
@@ -470,6 +514,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(wheel_through_many_counter_wraps_has_no_estimate_jump),
+        cmocka_unit_test(steering_trig_from_counts_matches_double),
         cmocka_unit_test(steering_index_homes_the_absolute_angle),
         cmocka_unit_test(trajectory_is_the_papers_quintic_from_rest_to_rest),
         cmocka_unit_test(trajectory_derivatives_match_central_differences),

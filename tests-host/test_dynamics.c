@@ -46,6 +46,10 @@ static void closed_form(const struct robot_model *model, const float phi[3], con
     kin_inverse(model, &trig, nu, rates);
     dyn_evaluate(model, &jac, nu, rates, terms);
     dyn_force(terms, nu_dot, t);
+    /* The control step's fused route gives the same bits. */
+    float t_fused[3];
+    dyn_force_geometry(model, &jac.geom, nu, rates, nu_dot, t_fused);
+    assert_memory_equal(t_fused, t, sizeof(t_fused));
 }
 
 struct errors {

@@ -668,6 +668,30 @@ static void test_sincosf3_gives_the_bits_of_sincosf(void **state)
 
 /* ---- small helpers ------------------------------------------------------ */
 
+/* The reduced-argument sin/cos against double at the same angle q pi/2 + r. */
+static void test_sincos_quadrant3_is_within_1_2e_7_of_double(void **state)
+{
+    (void)state;
+    double worst = 0.0;
+    const long points = 600000;
+    for (long i = 0; i <= points; i++) {
+        const float r[3] = {(float)(-0.8 + 1.6 * (double)i / (double)points),
+                            (float)(0.8 - 1.6 * (double)i / (double)points),
+                            (float)(0.785 * (double)(i % 1000) / 1000.0)};
+        const uint32_t q[3] = {(uint32_t)i & 3u, (uint32_t)(i >> 2) & 3u, (uint32_t)i * 7u};
+        float s[3], c[3];
+        fmath_sincos_quadrant3(r, q, s, c);
+        for (int k = 0; k < 3; k++) {
+            const double x = (double)(q[k] & 3u) * (PI / 2.0) + (double)r[k];
+            worst = fmax(worst, fabs((double)s[k] - sin(x)));
+            worst = fmax(worst, fabs((double)c[k] - cos(x)));
+            assert_true(fabsf(s[k]) <= 1.0f && fabsf(c[k]) <= 1.0f);
+        }
+    }
+    print_message("sincos_quadrant3: max abs error %.3g\n", worst);
+    assert_true(worst <= 1.2e-7);
+}
+
 static void test_absf_clears_only_the_sign_bit(void **state)
 {
     (void)state;
@@ -766,6 +790,7 @@ int main(void)
         cmocka_unit_test(test_hypotf_neither_overflows_nor_underflows_at_extremes),
         cmocka_unit_test(test_hypotf_gives_inf_for_inf_even_with_nan),
         cmocka_unit_test(test_sincosf3_gives_the_bits_of_sincosf),
+        cmocka_unit_test(test_sincos_quadrant3_is_within_1_2e_7_of_double),
         cmocka_unit_test(test_absf_clears_only_the_sign_bit),
         cmocka_unit_test(test_minf_maxf_pick_the_right_one_and_propagate_nan),
         cmocka_unit_test(test_clampf_limits_to_bounds_and_passes_nan),

@@ -395,6 +395,48 @@ static void fit_without_a_chain_counts_its_measurements_as_residual(void **state
     assert_float_equal(residual, (float)expect, (float)(1e-5 * expect));
 }
 
+/* The estimator's fused solve gives the bits of two kin_ls_solve() calls, chains left out or not.
+ */
+static void fused_pair_solve_gives_the_bits_of_two_solves(void **state)
+{
+    (void)state;
+    const struct robot_model model = testutil_model(TESTUTIL_DEFAULT, true);
+    struct rng rng;
+    rng_seed(&rng, 77);
+    for (int n = 0; n < 2000; n++) {
+        const float phi[3] = {(float)rng_uniform(&rng, -3.14159, 3.14159),
+                              (float)rng_uniform(&rng, -3.14159, 3.14159),
+                              (float)rng_uniform(&rng, -3.14159, 3.14159)};
+        float theta_dot[3], phi_dot[3], d_theta[3], d_phi[3];
+        for (int i = 0; i < 3; i++) {
+            theta_dot[i] = (float)rng_uniform(&rng, -50.0, 50.0);
+            phi_dot[i] = (float)rng_uniform(&rng, -5.0, 5.0);
+            d_theta[i] = (float)rng_uniform(&rng, -0.05, 0.05);
+            d_phi[i] = (float)rng_uniform(&rng, -0.005, 0.005);
+        }
+        struct kin_trig trig;
+        kin_trig_from_phi(&trig, phi);
+        struct kin_geometry geom;
+        kin_geometry_build(&model, &trig, &geom);
+        const bool use[3] = {n % 3 != 0, true, n % 3 != 1};
+        struct kin_ls ls;
+        kin_ls_prepare(&model, &geom, 0.1f, n % 2 == 0 ? NULL : use, &ls);
+        float nu_a[3], res_a, rates_a[3][3], disp_a[3];
+        const bool ok_a = kin_ls_solve(&ls, theta_dot, phi_dot, nu_a, &res_a, rates_a);
+        const bool disp_ok_a = kin_ls_solve(&ls, d_theta, d_phi, disp_a, NULL, NULL);
+        float nu_b[3], res_b, rates_b[3][3], disp_b[3];
+        bool disp_ok_b = false;
+        const bool ok_b = kin_ls_solve_pair(&ls, theta_dot, phi_dot, nu_b, &res_b, rates_b, d_theta,
+                                            d_phi, disp_b, &disp_ok_b);
+        assert_int_equal(ok_a, ok_b);
+        assert_int_equal(disp_ok_a, disp_ok_b);
+        assert_memory_equal(nu_a, nu_b, sizeof(nu_a));
+        assert_memory_equal(&res_a, &res_b, sizeof(res_a));
+        assert_memory_equal(rates_a, rates_b, sizeof(rates_a));
+        assert_memory_equal(disp_a, disp_b, sizeof(disp_a));
+    }
+}
+
 static void paper_chain2_inverse_entry_is_misprinted(void **state)
 {
     (void)state;
@@ -434,6 +476,7 @@ int main(void)
         cmocka_unit_test(forward_ls_residual_grows_with_one_slipping_wheel),
         cmocka_unit_test(forward_ls_is_defined_at_every_steering_angle),
         cmocka_unit_test(forward_ls_rejects_non_finite_rates),
+        cmocka_unit_test(fused_pair_solve_gives_the_bits_of_two_solves),
         cmocka_unit_test(paper_chain2_inverse_entry_is_misprinted),
         cmocka_unit_test(geometry_matches_the_inverse_jacobians),
         cmocka_unit_test(fit_without_a_chain_counts_its_measurements_as_residual),
