@@ -134,8 +134,11 @@ void actuator_model_init(const struct actuator_params *params, struct actuator_m
         float offset;
         actuator_duty_affine(params, k, 0.0f, &model->duty_per_nm[k], &offset);
         model->kt_n_v_s[k] = params->motor_kt_nm_a * actuator_gear_ratio(params, k);
+        float gain_unused;
+        actuator_duty_affine(params, k, 1.0f, &gain_unused, &model->emf_duty_s_rad[k]);
         model->torque_max_nm[k] =
             is_steer(k) ? params->steer_torque_max_nm : params->drive_torque_max_nm;
     }
     model->inv_bus_1_v = 1.0f / params->bus_voltage_v;
+    model->duty_max = params->duty_max;
 }

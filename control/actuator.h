@@ -59,9 +59,12 @@ struct actuator_params {
  * re-derive them.
  */
 struct actuator_model {
-    float duty_per_nm[ACTUATOR_NPOWERED];   /**< actuator_duty_affine()'s gain, 1/(N m) */
-    float kt_n_v_s[ACTUATOR_NPOWERED];      /**< Kt N, back-EMF per joint rad/s (V s) */
-    float inv_bus_1_v;                      /**< 1 / V_bus */
+    float duty_per_nm[ACTUATOR_NPOWERED]; /**< actuator_duty_affine()'s gain, 1/(N m) */
+    float kt_n_v_s[ACTUATOR_NPOWERED];    /**< Kt N, back-EMF per joint rad/s (V s) */
+    float inv_bus_1_v;                    /**< 1 / V_bus */
+    /** actuator_duty_affine()'s offset per joint rad/s: Kt N / V_bus, s/rad */
+    float emf_duty_s_rad[ACTUATOR_NPOWERED];
+    float duty_max;                         /**< the parameters' |duty| limit */
     float torque_max_nm[ACTUATOR_NPOWERED]; /**< drive or steering torque limit */
     float viscous_nm_s[ACTUATOR_NJOINT];    /**< gear friction (actuator_friction_nm()) */
     float coulomb_nm[ACTUATOR_NJOINT];

@@ -442,11 +442,10 @@ static void control_law(const struct ctl *ctl, float t[3])
  * distribution, own friction added, motor model, then one scale factor that
  * keeps every motor within its torque and duty limits.
  */
-static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_NPOWERED],
-                   float duty[ACTUATOR_NPOWERED])
+static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUATOR_NPOWERED],
+                   float duty_out[ACTUATOR_NPOWERED])
 {
     const struct ctl_config *cfg = ctl->config;
-    const struct actuator_params *act = &cfg->act;
     const struct actuator_model *mot = &cfg->motor;
     const float *rate = ctl->est.joint_rate_rad_s;
 
@@ -464,11 +463,13 @@ static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_N
     const float t_motors[3] = {t[0] - g3_theta[0] * f_theta3 + g3_eta[0] * f_phi3,
                                t[1] - g3_theta[1] * f_theta3 + g3_eta[1] * f_phi3,
                                t[2] - g3_theta[2] * f_theta3 - (1.0f - g3_eta[2]) * f_phi3};
-    struct distribution_map map;
     float tau_dist[DISTRIBUTION_NMOTOR] = {0.0f, 0.0f, 0.0f, 0.0f};
-    if (distribution_prepare(geom, cfg->least_floor_force, &map)) {
-        distribution_apply(&map, t_motors, 0.0f, tau_dist);
-        if (cfg->least_floor_force && map.has_null_dir) {
+    if (!cfg->least_floor_force) {
+        (void)distribution_min_norm(geom, t_motors, tau_dist);
+    } else {
+        struct distribution_map map;
+        if (distribution_prepare(geom, true, &map)) {
+            distribution_apply(&map, t_motors, 0.0f, tau_dist);
             /* The quasi-static floor forces are tau/r (drive) and tau/d (steering):
              * the null component c minimising sum (w tau)^2, w = 1/r or 1/d. */
             const float wr = cfg->model.inv_r_1_m * cfg->model.inv_r_1_m;
@@ -486,22 +487,25 @@ static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_N
         }
     }
 
-    float gain[ACTUATOR_NPOWERED], offset[ACTUATOR_NPOWERED];
+    /* In locals: the outputs might alias the inputs, which would force reloads. */
+    const float duty_max = mot->duty_max;
+    float tau[ACTUATOR_NPOWERED], gain[ACTUATOR_NPOWERED], offset[ACTUATOR_NPOWERED];
     float scale = 1.0f;
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        const float omega = rate[k];
         /* The motor also overcomes its own gear's friction. */
         tau[k] =
-            tau_dist[k] - actuator_friction_of(mot->viscous_nm_s[k], mot->coulomb_nm[k], rate[k]);
+            tau_dist[k] - actuator_friction_of(mot->viscous_nm_s[k], mot->coulomb_nm[k], omega);
         /* actuator_duty_affine() with its constants derived once */
         gain[k] = mot->duty_per_nm[k];
-        offset[k] = mot->kt_n_v_s[k] * rate[k] * mot->inv_bus_1_v;
+        offset[k] = mot->emf_duty_s_rad[k] * omega;
         const float tau_max = mot->torque_max_nm[k];
         const float mag = fmath_absf(tau[k]);
         if (mag * scale > tau_max) {
             scale = tau_max / mag;
         }
         const float d_tau = gain[k] * tau[k];
-        const float room = d_tau > 0.0f ? act->duty_max - offset[k] : -act->duty_max - offset[k];
+        const float room = d_tau > 0.0f ? duty_max - offset[k] : -duty_max - offset[k];
         if (d_tau != 0.0f) {
             /* Largest s with |offset + s d_tau| <= duty_max; none if the back-EMF alone is over. */
             const float s_max = fmath_maxf(0.0f, room / d_tau);
@@ -509,8 +513,9 @@ static float drive(const struct ctl *ctl, const float t[3], float tau[ACTUATOR_N
         }
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
-        tau[k] *= scale;
-        duty[k] = fmath_clampf(offset[k] + gain[k] * tau[k], -act->duty_max, act->duty_max);
+        const float limited = tau[k] * scale;
+        tau_out[k] = limited;
+        duty_out[k] = fmath_clampf(offset[k] + gain[k] * limited, -duty_max, duty_max);
     }
     return scale;
 }

@@ -72,3 +72,28 @@ void distribution_apply(const struct distribution_map *map, const float t[3], fl
         }
     }
 }
+
+bool distribution_min_norm(const struct kin_geometry *geom, const float t[3],
+                           float tau_nm[DISTRIBUTION_NMOTOR])
+{
+    float gram_inv[SYM3_N];
+    if (!sym3_inverse(geom->driven_gram, gram_inv)) {
+        return false;
+    }
+    const float t_l[3] = {t[0], t[1], t[2]};
+    float y[3];
+    sym3_mul_vec(gram_inv, t_l, y);
+    /* The rows of distribution_prepare(): theta, then phi = e_z - eta, of chains 1 and 2. */
+    float tau[DISTRIBUTION_NMOTOR];
+    for (unsigned chain = 0; chain < 2; chain++) {
+        const float *theta = geom->g_theta[chain];
+        const float *eta = geom->g_eta[chain];
+        const float phi[3] = {-eta[0], -eta[1], 1.0f - eta[2]};
+        tau[2 * chain] = vec3_dot(theta, y);
+        tau[2 * chain + 1] = vec3_dot(phi, y);
+    }
+    for (unsigned k = 0; k < DISTRIBUTION_NMOTOR; k++) {
+        tau_nm[k] = tau[k];
+    }
+    return true;
+}

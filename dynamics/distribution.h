@@ -68,4 +68,14 @@ bool distribution_prepare(const struct kin_geometry *geom, bool with_null_dir,
 void distribution_apply(const struct distribution_map *map, const float t[3], float null_coeff_nm,
                         float tau_nm[DISTRIBUTION_NMOTOR]);
 
+/**
+ * The minimum-norm torques tau = G_a (G_a^T G_a)^-1 t at the configuration
+ * @p geom without building a map: distribution_prepare() (no null
+ * direction) then distribution_apply() with a zero null coefficient, bit for
+ * bit, for the control step.
+ * @return false for non-finite input (@p tau_nm untouched). Context: ISR-safe.
+ */
+bool distribution_min_norm(const struct kin_geometry *geom, const float t[3],
+                           float tau_nm[DISTRIBUTION_NMOTOR]);
+
 #endif /* OMNICASTER_DISTRIBUTION_H */

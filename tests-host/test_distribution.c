@@ -258,8 +258,12 @@ static void map_without_null_direction_gives_the_same_minimum_norm_torques(void 
         float tau_full[DISTRIBUTION_NMOTOR], tau_lean[DISTRIBUTION_NMOTOR];
         distribution_apply(&full, t, 0.0f, tau_full);
         distribution_apply(&lean, t, 0.0f, tau_lean);
+        /* The control step's route without a map gives the same bits. */
+        float tau_direct[DISTRIBUTION_NMOTOR];
+        assert_true(distribution_min_norm(&jac.geom, t, tau_direct));
         for (int m = 0; m < DISTRIBUTION_NMOTOR; m++) {
             assert_true(tau_full[m] == tau_lean[m]);
+            assert_memory_equal(&tau_direct[m], &tau_lean[m], sizeof(float));
         }
     }
 }
