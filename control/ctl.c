@@ -89,7 +89,8 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
 
 static bool homed(const struct ctl *ctl)
 {
-    return ctl->est.steer_homed[0] && ctl->est.steer_homed[1] && ctl->est.steer_homed[2];
+    /* bool is 0 or 1: one test instead of three branches */
+    return (ctl->est.steer_homed[0] & ctl->est.steer_homed[1] & ctl->est.steer_homed[2]) != 0;
 }
 
 static bool in_range(float x, float lo, float hi)
@@ -223,12 +224,16 @@ static void velocity_reference(struct ctl *ctl, float dt_s)
                              dt_s);
     const float *v = ctl->velocity.vel;
     const float *a = ctl->velocity.accel;
-    float s, c;
-    fmath_sincosf(ctl->ref_pose[2] + 0.5f * dt_s * v[2], &s, &c);
-    fmath_accumulate(&ctl->ref_pose[0], &ctl->ref_pose_carry[0], dt_s * (c * v[0] - s * v[1]));
-    fmath_accumulate(&ctl->ref_pose[1], &ctl->ref_pose_carry[1], dt_s * (s * v[0] + c * v[1]));
+    /* The new heading first: its sin/cos turned back by half the step give the midpoint's. */
     fmath_accumulate(&ctl->ref_pose[2], &ctl->ref_pose_carry[2], dt_s * v[2]);
-    fmath_sincosf(ctl->ref_pose[2], &s, &c);
+    float s, c;
+    fmath_sincosf_near(ctl->ref_pose[2], &s, &c);
+    float s_mid, c_mid;
+    fmath_turn_small(s, c, -0.5f * dt_s * v[2], &s_mid, &c_mid);
+    fmath_accumulate(&ctl->ref_pose[0], &ctl->ref_pose_carry[0],
+                     dt_s * (c_mid * v[0] - s_mid * v[1]));
+    fmath_accumulate(&ctl->ref_pose[1], &ctl->ref_pose_carry[1],
+                     dt_s * (s_mid * v[0] + c_mid * v[1]));
     /* World acceleration of a body-frame velocity: R (a + w x v). */
     const float ax = a[0] - v[2] * v[1];
     const float ay = a[1] + v[2] * v[0];
@@ -318,7 +323,7 @@ static void homing_reference(struct ctl *ctl)
         th_ddot = 0.0f;
     }
     float s, c;
-    fmath_sincosf(th, &s, &c);
+    fmath_sincosf_near(th, &s, &c);
     ctl->ref.pose[0] = ctl->homing_start[0] + rho * (c - 1.0f);
     ctl->ref.pose[1] = ctl->homing_start[1] + rho * s;
     ctl->ref.pose[2] = ctl->homing_start[2];
@@ -504,12 +509,18 @@ static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUAT
         if (mag * scale > tau_max) {
             scale = tau_max / mag;
         }
+        /*
+         * Largest s with |offset + s d_tau| <= duty_max, computed only where
+         * the torque pushes the duty over at the present scale; none if the
+         * back-EMF alone is over. A NaN passes unlimited: the monitor turns
+         * the motors off for it.
+         */
         const float d_tau = gain[k] * tau[k];
-        const float room = d_tau > 0.0f ? duty_max - offset[k] : -duty_max - offset[k];
-        if (d_tau != 0.0f) {
-            /* Largest s with |offset + s d_tau| <= duty_max; none if the back-EMF alone is over. */
-            const float s_max = fmath_maxf(0.0f, room / d_tau);
-            scale = fmath_minf(scale, s_max);
+        const float duty_scaled = offset[k] + scale * d_tau;
+        if (d_tau > 0.0f && duty_scaled > duty_max) {
+            scale = fmath_minf(scale, fmath_maxf(0.0f, (duty_max - offset[k]) / d_tau));
+        } else if (d_tau < 0.0f && duty_scaled < -duty_max) {
+            scale = fmath_minf(scale, fmath_maxf(0.0f, (-duty_max - offset[k]) / d_tau));
         }
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
@@ -553,7 +564,8 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
         }
     }
 
-    uint32_t status = homed(ctl) ? CTL_STATUS_HOMED : 0u;
+    const bool all_homed = homed(ctl);
+    uint32_t status = all_homed ? CTL_STATUS_HOMED : 0u;
     struct ctl_telemetry *tm = &outputs->telemetry;
     float t[3] = {0.0f, 0.0f, 0.0f};
     float tau[ACTUATOR_NPOWERED] = {0.0f, 0.0f, 0.0f, 0.0f};

@@ -40,7 +40,7 @@ void trajectory_eval(const struct trajectory_path *path, float tau_s,
     const float s_ddot = TWO_PI_F * 60.0f * u * (1.0f - 3.0f * u + 2.0f * u2) / (period * period);
 
     float sin_s, cos_s;
-    fmath_sincosf(s, &sin_s, &cos_s);
+    fmath_sincosf_near(s, &sin_s, &cos_s);
     const float a = path->semi_x_m;
     const float b = path->semi_y_m;
     /* Path in the start frame and its first two derivatives in s. */

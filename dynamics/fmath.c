@@ -213,6 +213,31 @@ void fmath_sincos_quadrant3(const float r_rad[3], const uint32_t quadrant[3], fl
     }
 }
 
+/* The argument limit of fmath_sincosf_near(): |k| <= 11 quarter turns, so
+ * k * FMATH_PIO2_1 is exact and so is x - k * FMATH_PIO2_1 (within 2^20 of
+ * ulp(x) and below 1). */
+#define FMATH_NEAR_MAX_RAD 16.0f
+/* pi/2 - FMATH_PIO2_1 as one float: the two-part split is within 2.7e-11 of pi/2. */
+#define FMATH_PIO2_2_3 (FMATH_PIO2_2 + FMATH_PIO2_3)
+
+void fmath_sincosf_near(float x_rad, float *sin_out, float *cos_out)
+{
+    if (!(fmath_absf(x_rad) <= FMATH_NEAR_MAX_RAD) || x_rad == 0.0f) {
+        /* Beyond, +-Inf and NaN; and zero, whose sign the polynomial would lose. */
+        fmath_sincosf(x_rad, sin_out, cos_out);
+        return;
+    }
+    const float biased = x_rad * FMATH_TWO_OVER_PI + FMATH_ROUND_MAGIC;
+    const float k = biased - FMATH_ROUND_MAGIC;
+    /* Rounded once, by the last subtraction (k * FMATH_PIO2_2_3 adds under 2.4e-10). */
+    const float r = (x_rad - k * FMATH_PIO2_1) - k * FMATH_PIO2_2_3;
+    const float r2 = r * r;
+    const float s = r + (r * r2) * (FMATH_SIN_S1 + r2 * (FMATH_SIN_S2 + r2 * FMATH_SIN_S3));
+    const float c =
+        1.0f - r2 * (0.5f - r2 * (FMATH_COS_C1 + r2 * (FMATH_COS_C2 + r2 * FMATH_COS_C3)));
+    quadrant_turn(bits_of(biased) & 3u, s, c, sin_out, cos_out);
+}
+
 float fmath_sinf(float x_rad)
 {
     if (x_rad == 0.0f) {

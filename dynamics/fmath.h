@@ -120,6 +120,32 @@ void fmath_sincosf3(const float x_rad[3], float sin_out[3], float cos_out[3]);
 void fmath_sincos_quadrant3(const float r_rad[3], const uint32_t quadrant[3], float sin_out[3],
                             float cos_out[3]);
 
+/* fmath_sincosf() for the control step's angles, |x_rad| <= 16: one
+ * rounding of the reduced argument instead of its compensation, about half
+ * the instructions. Error within 1.2e-7 of the exact values (test_fmath
+ * measures it); larger |x_rad|, +-Inf and NaN take fmath_sincosf(). Signed
+ * zero kept. ISR-safe. */
+void fmath_sincosf_near(float x_rad, float *sin_out, float *cos_out);
+
+/* (sin, cos) of some angle a given as @p sin_a, @p cos_a, turned to a + h:
+ * sin(a + h), cos(a + h). For |h_rad| <= 0.01 by the series cos h = 1 - h^2/2,
+ * sin h = h - h^3/6 (within 4.2e-10 of exact), larger h by
+ * fmath_sincosf_near(). Rounding: a few ulp (the four products). ISR-safe. */
+static inline void fmath_turn_small(float sin_a, float cos_a, float h_rad, float *sin_out,
+                                    float *cos_out)
+{
+    float sh, ch;
+    if (h_rad >= -0.01f && h_rad <= 0.01f) {
+        const float h2 = h_rad * h_rad;
+        ch = 1.0f - 0.5f * h2;
+        sh = h_rad - h_rad * h2 * (1.0f / 6.0f);
+    } else {
+        fmath_sincosf_near(h_rad, &sh, &ch);
+    }
+    *sin_out = sin_a * ch + cos_a * sh;
+    *cos_out = cos_a * ch - sin_a * sh;
+}
+
 /* Sine. Same domain, error and special cases as fmath_sincosf, and the
  * same bits as its sin_out. x_rad: angle [rad]. ISR-safe. */
 float fmath_sinf(float x_rad);

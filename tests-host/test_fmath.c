@@ -668,6 +668,56 @@ static void test_sincosf3_gives_the_bits_of_sincosf(void **state)
 
 /* ---- small helpers ------------------------------------------------------ */
 
+/* The control step's short-range sin/cos against double, and its hand-over above 16 rad. */
+static void test_sincosf_near_is_within_1_2e_7_up_to_16_rad(void **state)
+{
+    (void)state;
+    double worst = 0.0;
+    const long points = 2000000;
+    for (long i = 0; i <= points; i++) {
+        const float x = (float)(-16.0 + 32.0 * (double)i / (double)points);
+        float s, c;
+        fmath_sincosf_near(x, &s, &c);
+        worst = fmax(worst, fabs((double)s - sin((double)x)));
+        worst = fmax(worst, fabs((double)c - cos((double)x)));
+        assert_true(fabsf(s) <= 1.0f && fabsf(c) <= 1.0f);
+    }
+    print_message("sincosf_near: max abs error %.3g on [-16, 16]\n", worst);
+    assert_true(worst <= 1.2e-7);
+    const float beyond[4] = {16.5f, -100.0f, 5e4f, INFINITY};
+    for (int k = 0; k < 4; k++) {
+        float s, c, s_ref, c_ref;
+        fmath_sincosf_near(beyond[k], &s, &c);
+        fmath_sincosf(beyond[k], &s_ref, &c_ref);
+        assert_memory_equal(&s, &s_ref, sizeof s);
+        assert_memory_equal(&c, &c_ref, sizeof c);
+    }
+    float s, c;
+    fmath_sincosf_near(-0.0f, &s, &c);
+    assert_true(s == 0.0f && signbit(s) && c == 1.0f);
+    fmath_sincosf_near(NAN, &s, &c);
+    assert_true(isnan(s) && isnan(c));
+}
+
+/* A small turn of a kept sin/cos, by the series and beyond it. */
+static void test_turn_small_is_within_3e_7_of_double(void **state)
+{
+    (void)state;
+    double worst = 0.0;
+    for (long i = 0; i <= 200000; i++) {
+        const double a = -3.2 + 6.4 * (double)i / 200000.0;
+        const float h = (float)(0.03 * sin(0.37 * (double)i)); /* both sides of 0.01 */
+        float sa, ca, s, c;
+        fmath_sincosf((float)a, &sa, &ca);
+        fmath_turn_small(sa, ca, h, &s, &c);
+        const double x = (double)(float)a + (double)h;
+        worst = fmax(worst, fabs((double)s - sin(x)));
+        worst = fmax(worst, fabs((double)c - cos(x)));
+    }
+    print_message("turn_small: max abs error %.3g\n", worst);
+    assert_true(worst <= 3e-7);
+}
+
 /* The reduced-argument sin/cos against double at the same angle q pi/2 + r. */
 static void test_sincos_quadrant3_is_within_1_2e_7_of_double(void **state)
 {
@@ -791,6 +841,8 @@ int main(void)
         cmocka_unit_test(test_hypotf_gives_inf_for_inf_even_with_nan),
         cmocka_unit_test(test_sincosf3_gives_the_bits_of_sincosf),
         cmocka_unit_test(test_sincos_quadrant3_is_within_1_2e_7_of_double),
+        cmocka_unit_test(test_sincosf_near_is_within_1_2e_7_up_to_16_rad),
+        cmocka_unit_test(test_turn_small_is_within_3e_7_of_double),
         cmocka_unit_test(test_absf_clears_only_the_sign_bit),
         cmocka_unit_test(test_minf_maxf_pick_the_right_one_and_propagate_nan),
         cmocka_unit_test(test_clampf_limits_to_bounds_and_passes_nan),
