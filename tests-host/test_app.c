@@ -436,6 +436,66 @@ static void each_hil_sample_runs_exactly_one_step_and_gets_its_output(void **sta
     assert_true((h.app_faults & APP_FAULT_ESTOP) != 0u);
 }
 
+/* The HIL output of the next sample's step. */
+static struct proto_hil_output hil_step(uint32_t step, uint8_t flags)
+{
+    send_sample(step, flags);
+    app_poll(app);
+    struct proto_frame f;
+    assert_int_equal(board_frames(PROTO_HIL_OUTPUT, &f), 1);
+    struct proto_hil_output h;
+    assert_true(proto_unpack_hil_output(&f, &h));
+    assert_int_equal(h.step, step);
+    return h;
+}
+
+static void a_command_is_applied_in_one_step_and_the_next_steps_take_none(void **state)
+{
+    (void)state;
+    struct proto_hil_start st;
+    memset(&st, 0, sizeof(st));
+    st.phi_rad[0] = st.phi_rad[1] = st.phi_rad[2] = 1.5707964f;
+    st.phi_known = 1;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(last_ack(PROTO_HIL_START), PROTO_OK);
+    tx_pos = fake_hal.tx_len;
+    (void)hil_step(0, 0);
+    struct proto_command c;
+    memset(&c, 0, sizeof(c));
+    c.kind = CTL_CMD_VELOCITY;
+    c.velocity[0] = 0.05f;
+    c.velocity[2] = 0.1f;
+    host_send(PROTO_COMMAND, payload, proto_pack_command(&c, payload));
+    app_poll(app);
+    struct proto_hil_output h = hil_step(1, 0);
+    assert_int_equal(h.command.kind, CTL_CMD_VELOCITY);
+    assert_int_equal(h.command.seq, 1);
+    assert_true(h.command.velocity[0] == 0.05f && h.command.velocity[2] == 0.1f);
+    assert_int_equal(h.input_flags & MONITOR_INPUT_HEARTBEAT, MONITOR_INPUT_HEARTBEAT);
+    assert_int_equal(h.motors_on, 1);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_OK);
+    /* The next step takes no command: every field zero, the seq kept. */
+    h = hil_step(2, 0);
+    assert_int_equal(h.command.kind, CTL_CMD_NONE);
+    assert_int_equal(h.command.seq, 1);
+    assert_true(h.command.velocity[0] == 0.0f && h.command.velocity[2] == 0.0f);
+    assert_int_equal(h.input_flags & MONITOR_INPUT_HEARTBEAT, 0);
+    /* The e-stop forces IDLE in one step, with ctl_step's duties logged but
+     * none applied; then no command again. */
+    h = hil_step(3, PROTO_HIL_FLAG_ESTOP);
+    assert_int_equal(h.command.kind, CTL_CMD_IDLE);
+    assert_int_equal(h.command.seq, 2);
+    assert_int_equal(h.motors_on, 0);
+    h = hil_step(4, 0);
+    assert_int_equal(h.command.kind, CTL_CMD_NONE);
+    assert_int_equal(h.command.seq, 2);
+    assert_true(h.command.velocity[0] == 0.0f);
+    assert_int_equal(h.mode, CTL_MODE_IDLE);
+    assert_true((h.app_faults & APP_FAULT_ESTOP) != 0u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -455,6 +515,8 @@ int main(void)
         cmocka_unit_test_setup(a_full_transmit_ring_drops_whole_frames_and_counts_them, setup),
         cmocka_unit_test_setup(info_reports_rate_board_and_parameter_hash, setup),
         cmocka_unit_test_setup(each_hil_sample_runs_exactly_one_step_and_gets_its_output, setup),
+        cmocka_unit_test_setup(a_command_is_applied_in_one_step_and_the_next_steps_take_none,
+                               setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
