@@ -1,9 +1,15 @@
 /*
  * The firmware application (app.h). Data flow between the two contexts:
- *   main loop -> tick: the command mailbox and the gains, written under
- *                      hal_lock_tick(), so the tick sees them whole;
+ *   main loop -> tick: the command mailbox, the gains and, in HIL mode, the
+ *                      sample (its counts straight into app->in), written
+ *                      under hal_lock_tick(), so the tick sees them whole;
  *   tick -> main loop: tick_count, faults, the command's result (single
- *                      words) and the outputs snapshot (copied under the lock).
+ *                      words), and the last step itself: ctl_step() reads
+ *                      app->in and writes app->out in place, and the main
+ *                      loop reads them (HIL output, telemetry) under the lock.
+ * The lock masks the tick and a tick runs to its end before the main loop
+ * goes on, so whatever the main loop reads under the lock is one whole step:
+ * no torn reads, and the tick copies nothing for it.
  * Only the tick writes app->faults after init; clearing goes through the
  * mailbox as a command, so there is one writer.
  */
@@ -65,42 +71,13 @@ static bool motion_kind(uint8_t kind)
            kind == CTL_CMD_HOME;
 }
 
-/* The step as the log and the host see it: inputs as applied, ctl_step's outputs. */
-static void fill_hil_output(struct app *app, const struct ctl_inputs *in,
-                            const struct ctl_outputs *out, bool motors_on)
-{
-    struct proto_hil_output *h = &app->hil_output;
-    const struct ctl_command *c = &in->command;
-    const struct ctl_telemetry *t = &out->telemetry;
-    h->step = app->hil_sample.step;
-    h->command.seq = c->seq;
-    h->command.kind = c->kind;
-    h->command.trajectory = c->trajectory;
-    h->command.semi_x_m = c->semi_x_m;
-    h->command.semi_y_m = c->semi_y_m;
-    h->command.period_s = c->period_s;
-    __builtin_memcpy(h->command.velocity, c->velocity, sizeof(h->command.velocity));
-    h->mode = out->mode;
-    h->command_status = out->command_status;
-    h->motors_on = motors_on ? 1u : 0u;
-    h->input_flags = in->flags;
-    h->ctl_status = out->status;
-    h->ctl_faults = out->faults;
-    __builtin_memcpy(h->duty, out->duty, sizeof(h->duty));
-    __builtin_memcpy(h->pose_est, t->pose_est, sizeof(h->pose_est));
-    __builtin_memcpy(h->pose_des, t->pose_des, sizeof(h->pose_des));
-    __builtin_memcpy(h->nu_est, t->nu_est, sizeof(h->nu_est));
-    __builtin_memcpy(h->phi_rad, t->phi_rad, sizeof(h->phi_rad));
-    h->residual_m_s = t->residual_m_s;
-    __builtin_memcpy(h->force, t->force, sizeof(h->force));
-    __builtin_memcpy(h->torque_nm, t->torque_nm, sizeof(h->torque_nm));
-    h->limit_scale = t->limit_scale;
-}
+/* The command of a step that takes none: CTL_CMD_NONE, every field zero. */
+static const struct ctl_command no_command;
 
 void app_control_tick(struct app *app)
 {
     const uint32_t t0 = hal_cycles();
-    struct ctl_inputs in;
+    struct ctl_inputs *in = &app->in;
     uint32_t faults = app->faults;
     uint8_t flags = 0u;
     if (app->heard) {
@@ -108,30 +85,29 @@ void app_control_tick(struct app *app)
         flags |= MONITOR_INPUT_HEARTBEAT;
     }
     if (app->hil) {
-        const struct proto_hil_sample *hs = &app->hil_sample;
-        __builtin_memcpy(in.counts, hs->counts, sizeof(in.counts));
-        in.index_flags = hs->index_flags;
-        __builtin_memcpy(in.index_counts, hs->index_counts, sizeof(in.index_counts));
-        if ((hs->flags & PROTO_HIL_FLAG_ESTOP) != 0u) {
+        /* The main loop has put the sample's counts into in already. */
+        const uint8_t hil_flags = app->hil_flags;
+        if ((hil_flags & PROTO_HIL_FLAG_ESTOP) != 0u) {
             faults |= APP_FAULT_ESTOP;
             flags |= MONITOR_INPUT_ESTOP;
         }
-        if ((hs->flags & PROTO_HIL_FLAG_TEST_NAN) != 0u) {
+        if ((hil_flags & PROTO_HIL_FLAG_TEST_NAN) != 0u) {
             flags |= MONITOR_INPUT_TEST_NAN; /* fault injection, HIL mode only */
         }
         if (app->hil_init_pending) {
             const struct proto_hil_start *st = &app->hil_start;
-            ctl_init(&app->ctl, &app->config, in.counts, st->pose,
+            ctl_init(&app->ctl, &app->config, in->counts, st->pose,
                      st->phi_known != 0u ? st->phi_rad : NULL);
             app->ctl_seq = 0u;
             app->hil_init_pending = false;
         }
+        app->hil_output_step = app->hil_step;
     } else {
         struct hal_encoder_sample sample;
         hal_encoders_read(&sample);
-        __builtin_memcpy(in.counts, sample.counts, sizeof(in.counts));
-        in.index_flags = sample.index_flags;
-        __builtin_memcpy(in.index_counts, sample.index_counts, sizeof(in.index_counts));
+        __builtin_memcpy(in->counts, sample.counts, sizeof(in->counts));
+        in->index_flags = sample.index_flags;
+        __builtin_memcpy(in->index_counts, sample.index_counts, sizeof(in->index_counts));
     }
     /* The real input always counts, in hardware-in-the-loop mode too. */
     if (hal_estop_active()) {
@@ -139,12 +115,19 @@ void app_control_tick(struct app *app)
         flags |= MONITOR_INPUT_ESTOP;
     }
 
-    /* At most one command per tick: a forced stop first, else the mailbox. */
+    /* At most one command per tick: a forced stop first, else the mailbox.
+     * in->command is no_command (but its seq) except in the step that takes
+     * one, so it is cleared only after such a step. */
+    struct ctl_command *cmd = &in->command;
+    if (app->command_set) {
+        *cmd = no_command;
+        app->command_set = false;
+    }
     bool took_mailbox = false;
     uint8_t refused_status = CTL_COMMAND_ACCEPTED;
-    __builtin_memset(&in.command, 0, sizeof(in.command));
     if ((faults & APP_FAULTS_MOTOR_OFF) != 0u && app->ctl.mode != CTL_MODE_IDLE) {
-        in.command.kind = CTL_CMD_IDLE;
+        cmd->kind = CTL_CMD_IDLE;
+        app->command_set = true;
         app->ctl_seq++;
     } else if (app->mailbox.seq != app->taken_mailbox_seq) {
         app->taken_mailbox_seq = app->mailbox.seq;
@@ -157,43 +140,34 @@ void app_control_tick(struct app *app)
         if (refused) {
             refused_status = CTL_COMMAND_REJECTED_MODE;
         } else {
-            in.command = app->mailbox;
+            *cmd = app->mailbox;
+            app->command_set = true;
             app->ctl_seq++;
             if (kind == CTL_CMD_CLEAR_FAULT) {
                 faults &= ~(APP_FAULTS_NO_MOTION & ~APP_FAULT_CTL);
             }
         }
     }
-    in.command.seq = app->ctl_seq;
-    in.flags = flags;
+    cmd->seq = app->ctl_seq;
+    in->flags = flags;
 
-    struct ctl_outputs out;
-    ctl_step(&app->ctl, &in, app->dt_s, &out);
+    struct ctl_outputs *out = &app->out;
+    ctl_step(&app->ctl, in, app->dt_s, out);
 
-    faults = (faults & ~APP_FAULT_CTL) | (out.faults != 0u ? APP_FAULT_CTL : 0u);
-    const bool motors_on = (faults & APP_FAULTS_MOTOR_OFF) == 0u && out.mode != CTL_MODE_IDLE;
-    if (app->hil) {
-        fill_hil_output(app, &in, &out, motors_on);
-    }
+    faults = (faults & ~APP_FAULT_CTL) | (out->faults != 0u ? APP_FAULT_CTL : 0u);
+    const bool motors_on = (faults & APP_FAULTS_MOTOR_OFF) == 0u && out->mode != CTL_MODE_IDLE;
+    app->motors_on = motors_on;
     if (motors_on) {
-        hal_motors_write(out.duty);
+        hal_motors_write(out->duty);
     } else {
         hal_motors_off();
-        for (unsigned k = 0; k < HAL_NMOTOR; k++) {
-            out.duty[k] = 0.0f;
-        }
     }
     if (took_mailbox) {
         app->mailbox_done_status =
-            refused_status != CTL_COMMAND_ACCEPTED ? refused_status : out.command_status;
+            refused_status != CTL_COMMAND_ACCEPTED ? refused_status : out->command_status;
         app->mailbox_done_seq = app->taken_mailbox_seq;
     }
 
-    if (app->telemetry_ticks != 0u) {
-        /* Only telemetry reads the snapshot: no copy while it is off (HIL runs). */
-        app->snapshot = out;
-        app->snapshot_tick = app->tick_count;
-    }
     const uint32_t cycles = hal_cycles() - t0;
     app->cycles_last = cycles;
     if (cycles > app->cycles_max) {
@@ -212,8 +186,6 @@ void app_control_tick(struct app *app)
     }
     app->faults = faults;
     if (app->hil) {
-        app->hil_output.app_faults = faults;
-        app->hil_output.step_cost = cycles;
         app->hil_output_ready = true;
     }
     app->tick_count = app->tick_count + 1u;
@@ -295,6 +267,41 @@ static bool hil_start_ok(const struct proto_hil_start *st)
     return st->phi_known <= 1u;
 }
 
+/* The step as the log and the host see it: its inputs as applied, ctl_step's
+ * outputs (the duties before the board's motors-off), and the board's own. */
+static void hil_output_take(const struct app *app, struct proto_hil_output *h)
+{
+    const struct ctl_inputs *in = &app->in;
+    const struct ctl_command *c = &in->command;
+    const struct ctl_outputs *out = &app->out;
+    const struct ctl_telemetry *t = &out->telemetry;
+    h->step = app->hil_output_step;
+    h->command.seq = c->seq;
+    h->command.kind = c->kind;
+    h->command.trajectory = c->trajectory;
+    h->command.semi_x_m = c->semi_x_m;
+    h->command.semi_y_m = c->semi_y_m;
+    h->command.period_s = c->period_s;
+    __builtin_memcpy(h->command.velocity, c->velocity, sizeof(h->command.velocity));
+    h->mode = out->mode;
+    h->command_status = out->command_status;
+    h->motors_on = app->motors_on ? 1u : 0u;
+    h->input_flags = in->flags;
+    h->ctl_status = out->status;
+    h->ctl_faults = out->faults;
+    h->app_faults = app->faults;
+    __builtin_memcpy(h->duty, out->duty, sizeof(h->duty));
+    __builtin_memcpy(h->pose_est, t->pose_est, sizeof(h->pose_est));
+    __builtin_memcpy(h->pose_des, t->pose_des, sizeof(h->pose_des));
+    __builtin_memcpy(h->nu_est, t->nu_est, sizeof(h->nu_est));
+    __builtin_memcpy(h->phi_rad, t->phi_rad, sizeof(h->phi_rad));
+    h->residual_m_s = t->residual_m_s;
+    __builtin_memcpy(h->force, t->force, sizeof(h->force));
+    __builtin_memcpy(h->torque_nm, t->torque_nm, sizeof(h->torque_nm));
+    h->limit_scale = t->limit_scale;
+    h->step_cost = app->cycles_last;
+}
+
 /* The output of the step a sample triggered, once the tick has run. */
 __attribute__((noinline)) static void send_hil_output(struct app *app)
 {
@@ -303,7 +310,7 @@ __attribute__((noinline)) static void send_hil_output(struct app *app)
     }
     struct proto_hil_output h;
     const uint32_t saved = hal_lock_tick();
-    h = app->hil_output;
+    hil_output_take(app, &h);
     app->hil_output_ready = false;
     hal_unlock_tick(saved);
     uint8_t payload[PROTO_PAYLOAD_MAX];
@@ -429,7 +436,12 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
             return;
         }
         const uint32_t saved = hal_lock_tick();
-        app->hil_sample = hs;
+        struct ctl_inputs *in = &app->in;
+        __builtin_memcpy(in->counts, hs.counts, sizeof(in->counts));
+        in->index_flags = hs.index_flags;
+        __builtin_memcpy(in->index_counts, hs.index_counts, sizeof(in->index_counts));
+        app->hil_step = hs.step;
+        app->hil_flags = hs.flags;
         hal_unlock_tick(saved);
         hal_tick_trigger();
         send_hil_output(app);
@@ -457,8 +469,8 @@ __attribute__((noinline)) static void send_telemetry(struct app *app)
 {
     struct proto_telemetry t;
     const uint32_t saved = hal_lock_tick();
-    const struct ctl_outputs *o = &app->snapshot;
-    t.tick = app->snapshot_tick;
+    const struct ctl_outputs *o = &app->out;
+    t.tick = app->tick_count - 1u; /* the step that wrote out: telemetry runs after the first */
     t.mode = o->mode;
     t.command_status = o->command_status;
     t.ctl_status = o->status;
@@ -468,7 +480,9 @@ __attribute__((noinline)) static void send_telemetry(struct app *app)
     __builtin_memcpy(t.pose_des, o->telemetry.pose_des, sizeof(t.pose_des));
     __builtin_memcpy(t.nu_est, o->telemetry.nu_est, sizeof(t.nu_est));
     __builtin_memcpy(t.phi_rad, o->telemetry.phi_rad, sizeof(t.phi_rad));
-    __builtin_memcpy(t.duty, o->duty, sizeof(t.duty));
+    for (unsigned k = 0; k < HAL_NMOTOR; k++) {
+        t.duty[k] = app->motors_on ? o->duty[k] : 0.0f; /* as applied */
+    }
     t.residual_m_s = o->telemetry.residual_m_s;
     t.limit_scale = o->telemetry.limit_scale;
     t.isr_cycles_last = app->cycles_last;

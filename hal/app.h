@@ -4,9 +4,10 @@
  * runs on the robot's board, on the QEMU board and against the host fake.
  *
  *   control tick (hal interrupt) -> app_control_tick():
- *       encoders -> ctl_step -> limits and faults -> motors; snapshot for the main loop
+ *       encoders -> ctl_step (in place in struct app) -> limits and faults -> motors
  *   main loop -> app_poll():
- *       link bytes -> frames -> commands (mailbox) ; telemetry, status, acks out ;
+ *       link bytes -> frames -> commands (mailbox) ; telemetry, HIL output,
+ *       status, acks out (read from the tick's state under the lock) ;
  *       watchdog fed only when a control tick ran since the last feed
  */
 #ifndef OMNICASTER_APP_H
@@ -80,8 +81,14 @@ struct app {
     volatile uint32_t mailbox_done_seq;   /**< the last mailbox seq the tick took */
     volatile uint8_t mailbox_done_status; /**< its enum ctl_command_status */
     uint32_t overruns;
-    struct ctl_outputs snapshot; /**< the last step's outputs, under hal_lock_tick() */
-    uint32_t snapshot_tick;
+    /* The last step in place: ctl_step() reads in and writes out here, so the
+     * tick copies neither; the main loop reads them under hal_lock_tick()
+     * (the HIL output, the telemetry), which a step never interrupts half
+     * done. In HIL mode the main loop writes the sample's counts into in. */
+    struct ctl_inputs in;
+    struct ctl_outputs out;
+    bool motors_on;   /**< that step let the motors run (applied duties: out.duty, else zero) */
+    bool command_set; /**< in.command holds a command: cleared at the next step */
     uint32_t cycles_last;
     uint32_t cycles_max;
     uint32_t cycles_mean;
@@ -97,9 +104,10 @@ struct app {
     bool hil;              /**< set once by PROTO_HIL_START, until reset */
     bool hil_init_pending; /**< restart the controller at the next sample */
     struct proto_hil_start hil_start;
-    struct proto_hil_sample hil_sample; /**< main -> tick, under the lock */
-    struct proto_hil_output hil_output; /**< tick -> main, under the lock */
-    volatile bool hil_output_ready;
+    uint32_t hil_step;              /**< main -> tick, under the lock: the sample's step... */
+    uint8_t hil_flags;              /**< ...and PROTO_HIL_FLAG_* (its counts go into in) */
+    uint32_t hil_output_step;       /**< tick -> main: the step number of in and out */
+    volatile bool hil_output_ready; /**< a step ran on a sample: its output is to be sent */
 
     /* Main loop only. */
     struct proto_parser parser;
