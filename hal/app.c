@@ -42,10 +42,10 @@ bool app_init(struct app *app, uint32_t rate_hz, uint8_t board_id, uint32_t rese
     proto_parser_init(&app->parser);
 
     /* At rest at the origin; the steering angles are unknown until homing. */
-    struct hal_encoder_sample sample;
-    hal_encoders_read(&sample);
+    struct ctl_inputs *in = &app->in;
+    hal_encoders_read(in->counts, &in->index_flags, in->index_counts);
     const float pose[3] = {0.0f, 0.0f, 0.0f};
-    ctl_init(&app->ctl, &app->config, sample.counts, pose, NULL);
+    ctl_init(&app->ctl, &app->config, in->counts, pose, NULL);
 
     uint32_t faults = 0u;
     if ((board_faults & (HAL_BOARD_CLOCK_HSI | HAL_BOARD_CLOCK_NO_PLL)) != 0u) {
@@ -103,11 +103,7 @@ void app_control_tick(struct app *app)
         }
         app->hil_output_step = app->hil_step;
     } else {
-        struct hal_encoder_sample sample;
-        hal_encoders_read(&sample);
-        __builtin_memcpy(in->counts, sample.counts, sizeof(in->counts));
-        in->index_flags = sample.index_flags;
-        __builtin_memcpy(in->index_counts, sample.index_counts, sizeof(in->index_counts));
+        hal_encoders_read(in->counts, &in->index_flags, in->index_counts);
     }
     /* The real input always counts, in hardware-in-the-loop mode too. */
     if (hal_estop_active()) {

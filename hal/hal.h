@@ -19,13 +19,6 @@
 #define HAL_NJOINT 6u
 #define HAL_NMOTOR 4u /**< powered motors: drive1, steer1, drive2, steer2 */
 
-/** One snapshot of the six counters and the index latches. */
-struct hal_encoder_sample {
-    uint16_t counts[HAL_NJOINT];
-    uint8_t index_flags;               /**< bit k: index of joint k seen since the last sample */
-    uint16_t index_counts[HAL_NJOINT]; /**< counter latched at that index */
-};
-
 /** Board condition bits (hal_board_faults()). */
 #define HAL_BOARD_CLOCK_HSI    (1u << 0) /**< the crystal did not start: running on HSI */
 #define HAL_BOARD_CLOCK_NO_PLL (1u << 1) /**< the PLL did not lock: 16 MHz */
@@ -72,8 +65,14 @@ void hal_tick_trigger(void);
  */
 bool hal_tick_overrun(void);
 
-/** Snapshot the six counters and take the index latches. Context: tick. */
-void hal_encoders_read(struct hal_encoder_sample *sample);
+/**
+ * Snapshot the six counters into @p counts and take the index latches:
+ * bit k of @p index_flags says joint k's index was seen since the last call,
+ * @p index_counts[k] is its latched counter (0 without an index). Written
+ * straight into the control step's inputs, no copy between. Context: tick.
+ */
+void hal_encoders_read(uint16_t counts[HAL_NJOINT], uint8_t *index_flags,
+                       uint16_t index_counts[HAL_NJOINT]);
 
 /**
  * Set the four signed duties (-1..1; sign = direction) and enable the motor

@@ -48,9 +48,12 @@ bool hal_tick_overrun(void)
     return fake_hal.overrun;
 }
 
-void hal_encoders_read(struct hal_encoder_sample *sample)
+void hal_encoders_read(uint16_t counts[HAL_NJOINT], uint8_t *index_flags,
+                       uint16_t index_counts[HAL_NJOINT])
 {
-    *sample = fake_hal.sample;
+    memcpy(counts, fake_hal.sample.counts, sizeof(fake_hal.sample.counts));
+    *index_flags = fake_hal.sample.index_flags;
+    memcpy(index_counts, fake_hal.sample.index_counts, sizeof(fake_hal.sample.index_counts));
     fake_hal.sample.index_flags = 0u;
 }
 

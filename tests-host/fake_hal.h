@@ -13,8 +13,15 @@
 
 #define FAKE_HAL_LINK_BYTES 65536u
 
+/** What hal_encoders_read() returns. */
+struct fake_hal_encoders {
+    uint16_t counts[HAL_NJOINT];
+    uint8_t index_flags; /**< cleared after each read */
+    uint16_t index_counts[HAL_NJOINT];
+};
+
 struct fake_hal {
-    struct hal_encoder_sample sample; /**< what hal_encoders_read() returns (flags cleared after) */
+    struct fake_hal_encoders sample;
     bool estop;
     bool overrun;    /**< hal_tick_overrun() */
     uint32_t cycles; /**< hal_cycles(); advanced by cycles_per_call each call */

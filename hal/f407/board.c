@@ -195,21 +195,22 @@ bool hal_tick_overrun(void)
     return (TIM7->SR & TIM_SR_UIF) != 0u;
 }
 
-void hal_encoders_read(struct hal_encoder_sample *sample)
+void hal_encoders_read(uint16_t counts[HAL_NJOINT], uint8_t *index_flags,
+                       uint16_t index_counts[HAL_NJOINT])
 {
     /* The six counters first, back to back: a few bus cycles apart. */
     for (unsigned k = 0; k < HAL_NJOINT; k++) {
-        sample->counts[k] = (uint16_t)enc_tim[k]->CNT;
+        counts[k] = (uint16_t)enc_tim[k]->CNT;
     }
     uint8_t flags = 0u;
     for (unsigned k = 0; k < HAL_NJOINT; k++) {
-        sample->index_counts[k] = 0u;
+        index_counts[k] = 0u;
         if ((enc_tim[k]->SR & (1u << 3)) != 0u) { /* CC3IF; reading CCR3 clears it */
-            sample->index_counts[k] = (uint16_t)enc_tim[k]->CCR[2];
+            index_counts[k] = (uint16_t)enc_tim[k]->CCR[2];
             flags |= (uint8_t)(1u << k);
         }
     }
-    sample->index_flags = flags;
+    *index_flags = flags;
 }
 
 void hal_motors_write(const float duty[HAL_NMOTOR])

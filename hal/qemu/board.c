@@ -85,9 +85,15 @@ void tim7_isr(void)
     app_control_tick(app_instance());
 }
 
-void hal_encoders_read(struct hal_encoder_sample *sample)
+void hal_encoders_read(uint16_t counts[HAL_NJOINT], uint8_t *index_flags,
+                       uint16_t index_counts[HAL_NJOINT])
 {
-    *sample = (struct hal_encoder_sample){{0}, 0u, {0}}; /* no encoders: samples come by link */
+    /* No encoders: samples come by link. */
+    for (unsigned k = 0; k < HAL_NJOINT; k++) {
+        counts[k] = 0u;
+        index_counts[k] = 0u;
+    }
+    *index_flags = 0u;
 }
 
 void hal_motors_write(const float duty[HAL_NMOTOR])
