@@ -44,17 +44,19 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
             const float eta_dot = rates[i][KIN_ETA];
             const float theta_dot = rates[i][KIN_THETA];
             const float phi_dot = rates[i][KIN_PHI];
-            const float eta_acc = -model->r_over_d * theta_dot * phi_dot;
-            const float theta_acc = model->d_over_r * eta_dot * phi_dot;
-            const float q_eta =
-                model->i_eta_kgm2 * eta_acc - model->m_link_r_p_kgm2 * theta_dot * eta_dot;
-            const float q_theta =
-                model->i_theta_kgm2 * theta_acc + model->m_link_r_p_kgm2 * eta_dot * eta_dot;
-            const float q_phi = -model->i_phi_kgm2 * eta_acc;
-            /* g_phi = e_z - g_eta */
+            /*
+             * With eta_acc = -(r/d) theta_dot phi_dot and theta_acc = (d/r)
+             * eta_dot phi_dot: q_eta = I_eta eta_acc - m r p theta_dot eta_dot,
+             * q_theta = I_theta theta_acc + m r p eta_dot^2, q_phi = -I_phi
+             * eta_acc, the products folded into the model's vp_ coefficients.
+             * g_phi = e_z - g_eta, so the eta row carries q_eta - q_phi.
+             */
+            const float m_rp = model->m_link_r_p_kgm2;
+            const float q_eta_phi = theta_dot * (model->vp_eta_phi_kgm2 * phi_dot - m_rp * eta_dot);
+            const float q_theta = eta_dot * (model->vp_theta_kgm2 * phi_dot + m_rp * eta_dot);
+            const float q_phi = model->vp_phi_kgm2 * theta_dot * phi_dot;
             const float *g_eta = geom->g_eta[i];
             const float *g_theta = geom->g_theta[i];
-            const float q_eta_phi = q_eta - q_phi;
             for (int a = 0; a < 3; a++) {
                 h[a] += g_eta[a] * q_eta_phi + g_theta[a] * q_theta;
             }

@@ -59,7 +59,12 @@ struct robot_model {
     float i_theta_kgm2;    /**< chain inertia on theta: I_axle + (m_wheel + m_link) r^2 + rotor */
     float i_phi_kgm2;      /**< chain inertia on phi: steering rotor */
     float m_link_r_p_kgm2; /**< m_link r p: the link's velocity-product coefficient */
-    bool wheel_dynamics;   /**< false: platform only (wheels and links massless) */
+    /* The chain inertias' velocity-product coefficients, folded once (dynamics.c):
+     * eta and phi rows -(I_eta + I_phi) r/d, theta row I_theta d/r, phi alone I_phi r/d. */
+    float vp_eta_phi_kgm2;
+    float vp_theta_kgm2;
+    float vp_phi_kgm2;
+    bool wheel_dynamics; /**< false: platform only (wheels and links massless) */
 };
 
 /**
