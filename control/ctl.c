@@ -76,7 +76,7 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
     ctl->homing_time_s = 0.0f;
     ctl->homing_time_carry = 0.0f;
     ctl->faults = 0u;
-    monitor_init(&ctl->monitor, counts);
+    monitor_init(&ctl->monitor, &config->monitor, counts, &ctl->est);
     ctl->fault_hold_timer_s = 0.0f;
     for (int a = 0; a < 3; a++) {
         ctl->homing_start[a] = pose[a];
@@ -524,18 +524,10 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     if ((inputs->flags & MONITOR_INPUT_TEST_NAN) != 0u) {
         ctl->est.joint[0].est_vel_counts_s = __builtin_nanf(""); /* observer state */
     }
-    uint32_t found =
-        monitor_inputs(&ctl->monitor, &cfg->monitor, inputs->counts, inputs->flags, dt_s);
-    int32_t offset_before[ROBOT_NCHAIN];
-    bool homed_before[ROBOT_NCHAIN];
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        offset_before[i] = ctl->est.steer_offset_counts[i];
-        homed_before[i] = ctl->est.steer_homed[i];
-    }
     estimator_update(&ctl->est, &cfg->est, &cfg->model, inputs->counts, inputs->index_flags,
                      inputs->index_counts, dt_s);
-    found |= monitor_estimate(&ctl->monitor, &cfg->monitor, &ctl->est, offset_before, homed_before,
-                              inputs->index_flags, dt_s);
+    const uint32_t found = monitor_estimate(&ctl->monitor, &cfg->monitor, &ctl->est, inputs->counts,
+                                            inputs->flags, inputs->index_flags, dt_s);
     if (inputs->command.seq != ctl->last_seq) {
         ctl->last_seq = inputs->command.seq;
         ctl->command_status = (uint8_t)apply_command(ctl, &inputs->command);
@@ -575,27 +567,11 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     }
     /* What the step computed must be finite, and, while the motors run, the
      * encoders and motors must agree with the fit. */
-    /* Only with every steering angle known is the fit's prediction a reference. */
-    const bool driving = ctl->mode != CTL_MODE_IDLE && homed(ctl);
-    float fit_rate[ACTUATOR_NJOINT];
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        fit_rate[2u * i] = ctl->est.chain_rates[i][1];      /* theta_dot: the wheel */
-        fit_rate[2u * i + 1u] = ctl->est.chain_rates[i][2]; /* phi_dot: the steering */
-    }
-    const float values[3 + 2 * ACTUATOR_NPOWERED] = {t[0],
-                                                     t[1],
-                                                     t[2],
-                                                     tau[0],
-                                                     tau[1],
-                                                     tau[2],
-                                                     tau[3],
-                                                     outputs->duty[0],
-                                                     outputs->duty[1],
-                                                     outputs->duty[2],
-                                                     outputs->duty[3]};
-    const uint32_t late =
-        monitor_outputs(&ctl->monitor, &cfg->monitor, &ctl->est, driving ? fit_rate : NULL, tau,
-                        values, 3u + 2u * ACTUATOR_NPOWERED, scale, dt_s);
+    const float output_sum = t[0] + t[1] + t[2] + tau[0] + tau[1] + tau[2] + tau[3] +
+                             outputs->duty[0] + outputs->duty[1] + outputs->duty[2] +
+                             outputs->duty[3];
+    const uint32_t late = monitor_outputs(&ctl->monitor, &cfg->monitor, &ctl->est,
+                                          ctl->mode != CTL_MODE_IDLE, tau, output_sum, scale);
     react(ctl, late);
     if ((late & MONITOR_FAULTS_IMMEDIATE) != 0u) {
         for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {

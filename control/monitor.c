@@ -5,9 +5,8 @@
 
 #include <stddef.h>
 
-/* pi and 2 pi as the nearest floats. */
-#define MONITOR_PI_RAD     3.14159265f
-#define MONITOR_TWO_PI_RAD 6.28318531f
+/* Binary angle units (2^30 to the turn) per radian: 2^30 / (2 pi). */
+#define MONITOR_BAM30_PER_RAD 170891318.9f
 
 #include "fmath.h"
 
@@ -48,132 +47,217 @@ void monitor_config_default(struct monitor_config *config, const struct actuator
     config->link_timeout_s = 0.1f;
 }
 
-void monitor_init(struct monitor *m, const uint16_t counts[ACTUATOR_NJOINT])
+/*
+ * Binary angle of @p rad (|rad| < 4 pi): 2^30 to the turn from the float,
+ * shifted to 2^32 so that the sum or difference of two wraps by itself.
+ */
+static uint32_t bam_of(float rad)
+{
+    return (uint32_t)(int32_t)(rad * MONITOR_BAM30_PER_RAD) << 2;
+}
+
+/* Periods in @p time_s, rounded to the nearest, at least one. */
+static uint32_t steps_of(float time_s, float dt_s)
+{
+    const uint32_t n = (uint32_t)(time_s / dt_s + 0.5f);
+    return n > 0u ? n : 1u;
+}
+
+/* Watch the whole of (-1 rad, +1 rad) around the index: the side is not known. */
+static void index_watch_unknown(struct monitor *m, struct monitor_index *x)
+{
+    x->side = 0;
+    x->watch_bam = x->index_bam + m->side_neg_bam;
+    x->watch_w_bam = m->side_w_bam + (m->side_pos_bam - m->side_neg_bam);
+}
+
+void monitor_init(struct monitor *m, const struct monitor_config *c,
+                  const uint16_t counts[ACTUATOR_NJOINT], const struct estimator *est)
 {
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
         m->last_counts[k] = counts[k];
         m->last_delta[k] = 0;
-        m->stuck_s[k] = 0.0f;
+        m->stuck_steps[k] = 0u;
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
-        m->stall_s[k] = 0.0f;
+        m->stall_steps[k] = 0u;
     }
-    for (unsigned i = 0; i < 3; i++) {
-        m->index_side[i] = 0;
-        m->index_seen[i] = false;
-        m->index_missing[i] = 0u;
-    }
-    m->limits_dt_s = 0.0f;
-    m->residual_s = 0.0f;
-    m->saturation_s = 0.0f;
-    m->link_s = 0.0f;
+    m->limits.dt_s = 0.0f; /* made by the first step */
+    m->residual_steps = 0u;
+    m->saturation_steps = 0u;
+    m->link_steps = 0u;
     m->link_armed = false;
-}
-
-/* A timer that runs while @p condition holds; true once it passes @p limit_s. */
-static bool persists(float *timer_s, bool condition, float dt_s, float limit_s)
-{
-    *timer_s = condition ? *timer_s + dt_s : 0.0f;
-    return *timer_s >= limit_s;
-}
-
-uint32_t monitor_inputs(struct monitor *m, const struct monitor_config *c,
-                        const uint16_t counts[ACTUATOR_NJOINT], uint8_t flags, float dt_s)
-{
-    uint32_t faults = 0u;
-    if (dt_s != m->limits_dt_s) {
-        /* The count limits of this period, in whole counts (a step's work is integer). */
-        m->limits_dt_s = dt_s;
-        for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-            m->jump_max[k] = (int32_t)(c->max_delta_counts[k] * dt_s + c->delta_margin_counts);
-            m->reversal_max[k] =
-                (int32_t)(c->max_accel_counts_s2[k] * dt_s * dt_s + c->delta_margin_counts);
+    /* Open intervals: the first binary angle past the band, up to the last short of 1 rad. */
+    const uint32_t band_bam = bam_of(c->index_band_rad);
+    const uint32_t one_bam = bam_of(1.0f);
+    m->side_pos_bam = band_bam + 1u;
+    m->side_neg_bam = 1u - one_bam;
+    m->side_w_bam = one_bam - band_bam - 1u;
+    m->all_homed = true;
+    for (unsigned i = 0; i < 3; i++) {
+        struct monitor_index *x = &m->index[i];
+        x->index_bam = bam_of(fmath_wrap_pi(c->index_rad[i]));
+        x->offset_counts = est->steer_offset_counts[i];
+        x->homed = est->steer_homed[i];
+        x->seen = false;
+        x->missing = 0u;
+        index_watch_unknown(m, x);
+        if (!x->homed) {
+            x->watch_w_bam = 0u; /* not before the chain is homed */
+            m->all_homed = false;
         }
     }
+}
+
+/* A timer of periods while @p condition holds; true once it reaches @p limit. */
+static bool persists(uint32_t *steps, bool condition, uint32_t limit)
+{
+    if (!condition) {
+        *steps = 0u;
+        return false; /* limit is at least 1 (steps_of()) */
+    }
+    uint32_t n = *steps;
+    if (n < limit) {
+        n++; /* saturates at the limit: never wraps */
+        *steps = n;
+    }
+    return n >= limit;
+}
+
+static void make_limits(struct monitor_limits *l, const struct monitor_config *c, float dt_s)
+{
+    l->dt_s = dt_s;
+    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+        /* The count limits of this period, in whole counts (a step's work is integer). */
+        l->jump_max_counts[k] = (int32_t)(c->max_delta_counts[k] * dt_s + c->delta_margin_counts);
+        l->reversal_max_counts[k] =
+            (int32_t)(c->max_accel_counts_s2[k] * dt_s * dt_s + c->delta_margin_counts);
+    }
+    l->stuck_steps = steps_of(c->stuck_time_s, dt_s);
+    l->stall_steps = steps_of(c->stall_time_s, dt_s);
+    l->residual_steps = steps_of(c->residual_time_s, dt_s);
+    l->saturation_steps = steps_of(c->saturation_time_s, dt_s);
+    l->link_steps = steps_of(c->link_timeout_s, dt_s);
+}
+
+/*
+ * The index pulse of chain @p i: the estimator re-homes on every one, so an
+ * offset that moved is a count slip.
+ */
+static uint32_t index_pulse(struct monitor *m, const struct monitor_config *c,
+                            const struct estimator *est, unsigned i)
+{
+    struct monitor_index *x = &m->index[i];
+    uint32_t faults = 0u;
+    if (x->homed) {
+        const float n = c->steer_counts_per_rev[i];
+        float moved = fmath_absf((float)(est->steer_offset_counts[i] - x->offset_counts));
+        moved = fmath_minf(moved, n - moved); /* offsets wrap at one turn */
+        if (moved > c->index_tolerance_counts) {
+            faults |= MONITOR_FAULT_INDEX;
+        }
+        x->seen = true;
+        x->missing = 0u;
+    } else if (est->steer_homed[i]) {
+        index_watch_unknown(m, x); /* homed now: its side from this step on */
+    }
+    x->offset_counts = est->steer_offset_counts[i];
+    x->homed = est->steer_homed[i];
+    return faults;
+}
+
+/*
+ * The steering angle @p phi_bam of chain @p x entered its watched window:
+ * which side of the index angle it is on now, with a band of twice the
+ * tolerance around it (no flicker when the steering rests on the index);
+ * a change of side is a pass, and a pass without a pulse is counted.
+ */
+static uint32_t index_side_event(struct monitor *m, const struct monitor_config *c,
+                                 struct monitor_index *x, uint32_t phi_bam)
+{
+    const uint32_t rel = phi_bam - x->index_bam;
+    const int8_t side = rel - m->side_pos_bam < m->side_w_bam   ? 1
+                        : rel - m->side_neg_bam < m->side_w_bam ? -1
+                                                                : 0;
+    uint32_t faults = 0u;
+    if (side == 0) {
+        return 0u; /* in the band: the unknown side's window only */
+    }
+    if (x->side != 0 && side != x->side) {
+        if (!x->seen && ++x->missing >= c->index_missing_max) {
+            faults |= MONITOR_FAULT_INDEX;
+        }
+        x->seen = false;
+    }
+    x->side = side;
+    /* From now on only the other side's window can change it. */
+    x->watch_bam = x->index_bam + (side > 0 ? m->side_neg_bam : m->side_pos_bam);
+    x->watch_w_bam = m->side_w_bam;
+    return faults;
+}
+
+uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
+                          const struct estimator *est, const uint16_t counts[ACTUATOR_NJOINT],
+                          uint8_t flags, uint8_t index_flags, float dt_s)
+{
+    struct monitor_limits *l = &m->limits;
+    if (dt_s != l->dt_s) {
+        make_limits(l, c, dt_s);
+    }
+    /* Each limit minus what it bounds, or-ed: negative once any value is over its limit. */
+    int32_t margin = 0;
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
         /* Wrap-safe: the 16-bit difference is the motion (far below 32768 a step). */
         const int32_t delta = (int32_t)(int16_t)(uint16_t)(counts[k] - m->last_counts[k]);
         const int32_t last = m->last_delta[k];
-        const int32_t jump = delta < 0 ? -delta : delta;
-        const int32_t change = delta - last < 0 ? last - delta : delta - last;
-        /* A reversal faster than any motor can brake is a sign flip, not motion. A
-         * sudden stop is not tested here: a frozen counter is the stuck check's,
-         * a jammed joint the stall check's. */
-        const bool reversal = delta != 0 && last != 0 && (delta ^ last) < 0;
-        if (jump > m->jump_max[k] || (reversal && change > m->reversal_max[k])) {
-            faults |= MONITOR_FAULT_GLITCH;
-        }
-        m->stuck_s[k] = delta == 0 ? m->stuck_s[k] : 0.0f;
-        m->last_delta[k] = delta;
         m->last_counts[k] = counts[k];
+        m->last_delta[k] = delta;
+        margin |= (l->jump_max_counts[k] - delta) | (l->jump_max_counts[k] + delta);
+        /* A reversal faster than any motor can brake is a sign flip, not motion (the
+         * product of two steps below 2^15 each fits). A sudden stop is not tested
+         * here: a frozen counter is the stuck check's, a jammed joint the stall check's. */
+        if (delta * last < 0) {
+            const int32_t change = delta - last;
+            margin |= l->reversal_max_counts[k] - (change < 0 ? -change : change);
+        }
     }
+    uint32_t faults = margin < 0 ? MONITOR_FAULT_GLITCH : 0u;
     if ((flags & MONITOR_INPUT_ESTOP) != 0u) {
         faults |= MONITOR_FAULT_ESTOP;
     }
     if ((flags & MONITOR_INPUT_HEARTBEAT) != 0u) {
         m->link_armed = true;
-        m->link_s = 0.0f;
-    } else if (m->link_armed) {
-        m->link_s += dt_s;
-        if (m->link_s > c->link_timeout_s) {
-            faults |= MONITOR_FAULT_LINK;
-        }
+        m->link_steps = 0u;
+    } else if (m->link_armed && persists(&m->link_steps, true, l->link_steps)) {
+        faults |= MONITOR_FAULT_LINK;
     }
-    return faults;
-}
-
-uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
-                          const struct estimator *est, const int32_t offset_before[3],
-                          const bool homed_before[3], uint8_t index_flags, float dt_s)
-{
-    uint32_t faults = 0u;
+    /* Bits 1, 3, 5: the steering joints' index pulses (rare: one a turn). */
+    if ((index_flags & 0x2au) != 0u) {
+        for (unsigned i = 0; i < 3; i++) {
+            if ((index_flags & (1u << (2u * i + 1u))) != 0u) {
+                faults |= index_pulse(m, c, est, i);
+            }
+        }
+        m->all_homed = m->index[0].homed && m->index[1].homed && m->index[2].homed;
+    }
     for (unsigned i = 0; i < 3; i++) {
-        const unsigned k = 2u * i + 1u; /* the steering joint of chain i */
-        const bool index = (index_flags & (1u << k)) != 0u;
-        if (!homed_before[i]) {
-            m->index_side[i] = 0;
-            continue;
-        }
-        if (index) {
-            /* The estimator re-homes on every index: an offset that moved is a count slip. */
-            const float n = c->steer_counts_per_rev[i];
-            float moved = fmath_absf((float)(est->steer_offset_counts[i] - offset_before[i]));
-            moved = fmath_minf(moved, n - moved); /* offsets wrap at one turn */
-            if (moved > c->index_tolerance_counts) {
-                faults |= MONITOR_FAULT_INDEX;
-            }
-            m->index_seen[i] = true;
-            m->index_missing[i] = 0u;
-        }
-        /* Which side of the index angle, with a band of twice the tolerance around it
-         * (no flicker when the steering rests on the index): a change of side is a pass. */
-        /* phi is in [-pi, pi): one turn added or taken wraps the difference. */
-        float rel = est->phi_rad[i] - c->index_rad[i];
-        rel = rel >= MONITOR_PI_RAD ? rel - MONITOR_TWO_PI_RAD
-                                    : (rel < -MONITOR_PI_RAD ? rel + MONITOR_TWO_PI_RAD : rel);
-        const int8_t side = rel > c->index_band_rad ? 1 : rel < -c->index_band_rad ? -1 : 0;
-        if (side != 0 && fmath_absf(rel) < 1.0f) { /* far from the +-pi seam */
-            if (m->index_side[i] != 0 && side != m->index_side[i]) {
-                if (!m->index_seen[i] && ++m->index_missing[i] >= c->index_missing_max) {
-                    faults |= MONITOR_FAULT_INDEX;
-                }
-                m->index_seen[i] = false;
-            }
-            m->index_side[i] = side;
+        struct monitor_index *x = &m->index[i];
+        const uint32_t phi_bam = bam_of(est->phi_rad[i]); /* phi is in [-pi, pi) */
+        if (phi_bam - x->watch_bam < x->watch_w_bam) {
+            faults |= index_side_event(m, c, x, phi_bam);
         }
     }
     /* Until every steering angle is known the fit's residual means nothing. */
-    const bool all_homed = est->steer_homed[0] && est->steer_homed[1] && est->steer_homed[2];
-    if (persists(&m->residual_s, all_homed && est->residual_m_s > c->residual_max_m_s, dt_s,
-                 c->residual_time_s)) {
+    if (persists(&m->residual_steps, m->all_homed && est->residual_m_s > c->residual_max_m_s,
+                 l->residual_steps)) {
         faults |= MONITOR_FAULT_RESIDUAL;
     }
     if (!est->valid) {
         faults |= MONITOR_FAULT_NAN; /* the fit failed: a non-finite input or state */
     }
     /* A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN). */
-    float sum = 0.0f;
-    for (unsigned a = 0; a < 3; a++) {
+    float sum = est->nu[0] + est->pose[0] + est->phi_rad[0];
+    for (unsigned a = 1; a < 3; a++) {
         sum += est->nu[a] + est->pose[a] + est->phi_rad[a];
     }
     if (!fmath_isfinitef(sum)) {
@@ -183,43 +267,40 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
 }
 
 uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
-                         const struct estimator *est, const float *fit_rate_rad_s,
-                         const float torque_nm[ACTUATOR_NPOWERED], const float *values, unsigned n,
-                         float limit_scale, float dt_s)
+                         const struct estimator *est, bool motors_on,
+                         const float torque_nm[ACTUATOR_NPOWERED], float output_sum,
+                         float limit_scale)
 {
+    const struct monitor_limits *l = &m->limits;
     uint32_t faults = 0u;
-    float sum = 0.0f;
-    for (unsigned i = 0; i < n; i++) {
-        sum += values[i];
-    }
-    if (!fmath_isfinitef(sum)) {
+    if (!fmath_isfinitef(output_sum)) {
         faults |= MONITOR_FAULT_NAN;
     }
-    if (persists(&m->saturation_s, limit_scale < c->saturation_scale, dt_s, c->saturation_time_s)) {
+    if (persists(&m->saturation_steps, limit_scale < c->saturation_scale, l->saturation_steps)) {
         faults |= MONITOR_FAULT_SATURATION;
     }
-    if (fit_rate_rad_s == NULL) {
+    if (!motors_on || !m->all_homed) {
         for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-            m->stuck_s[k] = 0.0f;
+            m->stuck_steps[k] = 0u;
         }
         for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
-            m->stall_s[k] = 0.0f;
+            m->stall_steps[k] = 0u;
         }
         return faults;
     }
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-        /* Still counter (monitor_inputs reset the timer on any motion) while the fit
-         * of the other five says this joint turns. */
-        const bool frozen =
-            m->last_delta[k] == 0 && fmath_absf(fit_rate_rad_s[k]) > c->stuck_rate_rad_s;
-        if (persists(&m->stuck_s[k], frozen, dt_s, c->stuck_time_s)) {
+        /* Still counter while the fit of all six says this joint turns: the wheel
+         * (theta_dot) or the steering (phi_dot) rate of its chain. */
+        const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
+        const bool frozen = m->last_delta[k] == 0 && fmath_absf(fit_rad_s) > c->stuck_rate_rad_s;
+        if (persists(&m->stuck_steps[k], frozen, l->stuck_steps)) {
             faults |= MONITOR_FAULT_STUCK;
         }
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         const bool stalled = fmath_absf(torque_nm[k]) >= c->stall_torque_nm[k] &&
                              fmath_absf(est->joint_rate_rad_s[k]) < c->stall_rate_rad_s;
-        if (persists(&m->stall_s[k], stalled, dt_s, c->stall_time_s)) {
+        if (persists(&m->stall_steps[k], stalled, l->stall_steps)) {
             faults |= MONITOR_FAULT_STALL;
         }
     }

@@ -63,55 +63,99 @@ struct monitor_config {
     float link_timeout_s;      /**< after the first heartbeat */
 };
 
+/** The limits in the units a step works in: whole counts and whole periods. */
+struct monitor_limits {
+    float dt_s; /**< the period they were made for (0: not yet made) */
+    int32_t jump_max_counts[ACTUATOR_NJOINT];
+    int32_t reversal_max_counts[ACTUATOR_NJOINT];
+    /* Each time of monitor_config in periods, rounded to the nearest, at least 1. */
+    uint32_t stuck_steps;
+    uint32_t stall_steps;
+    uint32_t residual_steps;
+    uint32_t saturation_steps;
+    uint32_t link_steps;
+};
+
+/*
+ * Steering angles in the index-side check are binary angles: 2^32 to the
+ * turn, so that a difference of two wraps at +-pi by itself.
+ */
+struct monitor_index {
+    uint32_t index_bam;    /**< the index angle */
+    uint32_t watch_bam;    /**< start of the window of angles that changes the side ... */
+    uint32_t watch_w_bam;  /**< ... and its width; 0 while the chain is not homed */
+    int32_t offset_counts; /**< the steering offset after the last index pulse */
+    int8_t side;           /**< -1, +1: which side of the index angle; 0 unknown */
+    bool homed;            /**< the estimator's homed flag after the last index pulse */
+    bool seen;             /**< an index pulse since the last pass */
+    uint8_t missing;       /**< passes in a row without a pulse */
+};
+
 struct monitor {
+    struct monitor_limits limits;
     uint16_t last_counts[ACTUATOR_NJOINT];
     int32_t last_delta[ACTUATOR_NJOINT];
-    float limits_dt_s; /**< the period the limits below were made for */
-    int32_t jump_max[ACTUATOR_NJOINT];
-    int32_t reversal_max[ACTUATOR_NJOINT];
-    float stuck_s[ACTUATOR_NJOINT];
-    float stall_s[ACTUATOR_NPOWERED];
-    float residual_s;
-    float saturation_s;
-    float link_s;
+    /* Persistence timers: periods in a row with the condition (saturate at the limit). */
+    uint32_t stuck_steps[ACTUATOR_NJOINT];
+    uint32_t stall_steps[ACTUATOR_NPOWERED];
+    uint32_t residual_steps;
+    uint32_t saturation_steps;
+    uint32_t link_steps;
     bool link_armed;
-    int8_t index_side[3]; /**< -1, +1: which side of the index angle; 0 unknown */
-    bool index_seen[3];   /**< an index pulse since the last pass */
-    uint8_t index_missing[3];
+    bool all_homed; /**< every steering angle known (changes only at an index pulse) */
+    /* A side's window, from the index angle: (+band, +1 rad) or (-1 rad, -band). */
+    uint32_t side_pos_bam; /**< start of the + side's window */
+    uint32_t side_neg_bam; /**< start of the - side's window */
+    uint32_t side_w_bam;   /**< width of either */
+    struct monitor_index index[3];
 };
 
 /** Defaults from the actuators (docs/safety.md gives each value and why). Context: init. */
 void monitor_config_default(struct monitor_config *config, const struct actuator_params *act,
                             const struct estimator_config *est);
 
-/** Start from the first counter reading. Context: init. */
-void monitor_init(struct monitor *m, const uint16_t counts[ACTUATOR_NJOINT]);
-
 /**
- * The raw counts and input flags, before the estimator sees them: glitches,
- * e-stop, link. @return MONITOR_FAULT_* found. Context: the control step.
+ * Start from the first counter reading @p counts and the estimator @p est
+ * just initialised (its steering offsets and homed flags), with the
+ * configuration @p c the steps will be given (index angles and band).
+ * Context: init.
  */
-uint32_t monitor_inputs(struct monitor *m, const struct monitor_config *c,
-                        const uint16_t counts[ACTUATOR_NJOINT], uint8_t flags, float dt_s);
+void monitor_init(struct monitor *m, const struct monitor_config *c,
+                  const uint16_t counts[ACTUATOR_NJOINT], const struct estimator *est);
 
 /**
- * The estimate after the estimator: index consistency (@p offset_before and
- * @p homed_before are the steering offsets and homed flags before this
- * step's update), residual, non-finite state. Context: the control step.
+ * Everything before the control law, called after estimator_update(): the
+ * raw counts (glitches), the input flags (e-stop, link), index consistency,
+ * the residual and a non-finite estimate. For the index check the monitor
+ * keeps each steering offset and homed flag as of the chain's last index
+ * pulse (the estimator changes them there only) and compares at the next.
+ * @param counts      the raw counters the estimator was given this step
+ * @param flags       MONITOR_INPUT_* of this step
+ * @param index_flags bit k: joint k's index fired (as given to the estimator)
+ * @param dt_s        control period, 1e-4..2e-3 s
+ * @return MONITOR_FAULT_* found. Context: the control step.
  */
 uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
-                          const struct estimator *est, const int32_t offset_before[3],
-                          const bool homed_before[3], uint8_t index_flags, float dt_s);
+                          const struct estimator *est, const uint16_t counts[ACTUATOR_NJOINT],
+                          uint8_t flags, uint8_t index_flags, float dt_s);
 
 /**
  * The step's outputs: non-finite values, persistent saturation, and, while
- * the motors run, stuck encoders and stalled motors. @p fit_rate_rad_s: each
- * joint's rate as the least-squares fit of all six encoders says (NULL when
- * the motors are off). Context: the control step.
+ * the motors run, stuck encoders (against the estimator's chain_rates, the
+ * least-squares fit of all six encoders) and stalled motors.
+ * @param motors_on    the motors run (not IDLE); the stuck check also needs
+ *                     every steering angle homed, the fit's prediction is no
+ *                     reference before
+ * @param torque_nm    the joint torques after limits
+ * @param output_sum   the sum of every value the step computed (operational
+ *                     force, torques, duties): not finite if any of them is not
+ * @param limit_scale  the drive's scale, 1 = unlimited
+ * The period is the one monitor_estimate() was given this step.
+ * @return MONITOR_FAULT_* found. Context: the control step.
  */
 uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
-                         const struct estimator *est, const float *fit_rate_rad_s,
-                         const float torque_nm[ACTUATOR_NPOWERED], const float *values, unsigned n,
-                         float limit_scale, float dt_s);
+                         const struct estimator *est, bool motors_on,
+                         const float torque_nm[ACTUATOR_NPOWERED], float output_sum,
+                         float limit_scale);
 
 #endif /* OMNICASTER_MONITOR_H */

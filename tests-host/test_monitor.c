@@ -32,11 +32,19 @@ static void make(struct fixture *f)
     for (int k = 0; k < 6; k++) {
         f->counts[k] = (uint16_t)(1000u * (unsigned)k);
     }
-    monitor_init(&f->m, f->counts);
     f->est.valid = true;
     for (int i = 0; i < 3; i++) {
         f->est.steer_homed[i] = true;
     }
+    monitor_init(&f->m, &f->cfg, f->counts, &f->est);
+    /* The 1 ms limits, as a step's monitor_estimate() makes them before monitor_outputs(). */
+    (void)monitor_estimate(&f->m, &f->cfg, &f->est, f->counts, 0, 0, 1e-3f);
+}
+
+/* One 1 ms step of the checks before the control law, with @p flags and @p index_flags. */
+static uint32_t estimate(struct fixture *f, uint8_t flags, uint8_t index_flags)
+{
+    return monitor_estimate(&f->m, &f->cfg, &f->est, f->counts, flags, index_flags, 1e-3f);
 }
 
 /* One 1 ms step with every joint moving @p per_step counts. */
@@ -45,7 +53,7 @@ static uint32_t step_inputs(struct fixture *f, int per_step, uint8_t flags)
     for (int k = 0; k < 6; k++) {
         f->counts[k] = (uint16_t)(f->counts[k] + per_step);
     }
-    return monitor_inputs(&f->m, &f->cfg, f->counts, flags, 1e-3f);
+    return estimate(f, flags, 0);
 }
 
 static void fast_steady_motion_and_counter_wrap_are_no_glitch(void **state)
@@ -95,8 +103,55 @@ static void link_loss_counts_from_the_last_heartbeat_once_armed(void **state)
             detect = i;
         }
     }
-    /* The timeout is 100 ms: the first step over it (float time sums: +-1 step). */
-    assert_true(detect >= 100 && detect <= 102);
+    /* The timeout is 100 ms: 100 periods of silence. */
+    assert_int_equal(detect, 100);
+}
+
+static void a_persistence_timer_saturates_and_never_wraps(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    (void)step_inputs(&f, 0, MONITOR_INPUT_HEARTBEAT);
+    /* Far beyond the limit the fault stays, and the timer holds at its limit. */
+    for (int i = 1; i <= 200000; i++) {
+        const uint32_t found = step_inputs(&f, 0, 0);
+        if (i >= 100) {
+            assert_true((found & MONITOR_FAULT_LINK) != 0u);
+        }
+    }
+    assert_int_equal(f.m.link_steps, f.m.limits.link_steps);
+    /* Even from the largest count a timer can hold. */
+    f.m.link_steps = UINT32_MAX;
+    assert_true((step_inputs(&f, 0, 0) & MONITOR_FAULT_LINK) != 0u);
+    assert_int_equal(f.m.link_steps, UINT32_MAX);
+    /* A heartbeat clears it. */
+    assert_int_equal(step_inputs(&f, 0, MONITOR_INPUT_HEARTBEAT), 0);
+    assert_int_equal(f.m.link_steps, 0u);
+}
+
+static void the_times_are_whole_periods_at_every_rate(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const float dt_s[3] = {1e-4f, 5e-4f, 2e-3f};
+    const uint32_t stuck[3] = {200u, 40u, 10u};            /* 20 ms */
+    const uint32_t saturation[3] = {20000u, 4000u, 1000u}; /* 2 s */
+    for (int r = 0; r < 3; r++) {
+        (void)monitor_estimate(&f.m, &f.cfg, &f.est, f.counts, 0, 0, dt_s[r]);
+        assert_int_equal(f.m.limits.stuck_steps, stuck[r]);
+        assert_int_equal(f.m.limits.saturation_steps, saturation[r]);
+    }
+}
+
+/* Like make(), with steering 0's index pulse at @p index_rad. */
+static void make_index_at(struct fixture *f, float index_rad)
+{
+    make(f);
+    f->cfg.index_rad[0] = index_rad;
+    f->est.phi_rad[0] = index_rad;
+    monitor_init(&f->m, &f->cfg, f->counts, &f->est);
 }
 
 static void estop_input_is_a_fault_at_once(void **state)
@@ -108,10 +163,16 @@ static void estop_input_is_a_fault_at_once(void **state)
     assert_true((step_inputs(&f, 10, MONITOR_INPUT_ESTOP) & MONITOR_FAULT_ESTOP) != 0u);
 }
 
+/* The checks after the control law: @p fit, the fit's joint rates, NULL with the motors off. */
 static uint32_t outputs(struct fixture *f, const float fit[6], const float tau[4], float value)
 {
-    const float values[1] = {value};
-    return monitor_outputs(&f->m, &f->cfg, &f->est, fit, tau, values, 1, 1.0f, 1e-3f);
+    if (fit != NULL) {
+        for (int i = 0; i < 3; i++) {
+            f->est.chain_rates[i][1] = fit[2 * i];
+            f->est.chain_rates[i][2] = fit[2 * i + 1];
+        }
+    }
+    return monitor_outputs(&f->m, &f->cfg, &f->est, fit != NULL, tau, value, 1.0f);
 }
 
 static void a_still_counter_the_fit_says_turns_is_stuck_after_its_time(void **state)
@@ -126,17 +187,24 @@ static void a_still_counter_the_fit_says_turns_is_stuck_after_its_time(void **st
         for (int k = 1; k < 6; k++) {
             f.counts[k] = (uint16_t)(f.counts[k] + 60);
         }
-        (void)monitor_inputs(&f.m, &f.cfg, f.counts, 0, 1e-3f); /* joint 0 never moves */
+        (void)estimate(&f, 0, 0); /* joint 0 never moves */
         if ((outputs(&f, fit, tau, 0.0f) & MONITOR_FAULT_STUCK) != 0u) {
             detect = i;
         }
     }
-    assert_true(detect >= 19 && detect <= 21); /* stuck_time_s = 20 ms */
+    assert_int_equal(detect, 20); /* stuck_time_s = 20 ms */
     /* The motors off (no fit passed): never stuck. */
     make(&f);
     for (int i = 0; i < 100; i++) {
-        (void)monitor_inputs(&f.m, &f.cfg, f.counts, 0, 1e-3f);
+        (void)estimate(&f, 0, 0);
         assert_int_equal(outputs(&f, NULL, tau, 0.0f), 0);
+    }
+    /* Nor before every steering angle is known. */
+    f.est.steer_homed[1] = false;
+    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    for (int i = 0; i < 100; i++) {
+        (void)estimate(&f, 0, 0);
+        assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
     }
 }
 
@@ -153,7 +221,7 @@ static void hard_torque_without_motion_is_a_stall(void **state)
             detect = i;
         }
     }
-    assert_true(detect >= 99 && detect <= 101); /* stall_time_s = 100 ms */
+    assert_int_equal(detect, 100); /* stall_time_s = 100 ms */
     /* The same torque with the joint turning: no stall. */
     make(&f);
     f.est.joint_rate_rad_s[0] = 2.0f;
@@ -170,11 +238,14 @@ static void nan_anywhere_is_a_fault(void **state)
     const float tau[4] = {0, 0, 0, 0};
     assert_true((outputs(&f, NULL, tau, NAN) & MONITOR_FAULT_NAN) != 0u);
     assert_true((outputs(&f, NULL, tau, INFINITY) & MONITOR_FAULT_NAN) != 0u);
-    const int32_t off[3] = {0, 0, 0};
-    const bool homed[3] = {true, true, true};
     f.est.nu[1] = NAN;
-    assert_true(
-        (monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 0, 1e-3f) & MONITOR_FAULT_NAN) != 0u);
+    assert_true((estimate(&f, 0, 0) & MONITOR_FAULT_NAN) != 0u);
+    f.est.nu[1] = 0.0f;
+    f.est.pose[2] = -INFINITY;
+    assert_true((estimate(&f, 0, 0) & MONITOR_FAULT_NAN) != 0u);
+    f.est.pose[2] = 0.0f;
+    f.est.valid = false;
+    assert_true((estimate(&f, 0, 0) & MONITOR_FAULT_NAN) != 0u);
 }
 
 static void residual_must_persist_and_counts_only_when_homed(void **state)
@@ -182,23 +253,52 @@ static void residual_must_persist_and_counts_only_when_homed(void **state)
     (void)state;
     struct fixture f;
     make(&f);
-    const int32_t off[3] = {0, 0, 0};
-    const bool homed[3] = {true, true, true};
     f.est.residual_m_s = 0.2f;
     int detect = -1;
     for (int i = 1; i <= 100 && detect < 0; i++) {
-        if ((monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 0, 1e-3f) &
-             MONITOR_FAULT_RESIDUAL) != 0u) {
+        if ((estimate(&f, 0, 0) & MONITOR_FAULT_RESIDUAL) != 0u) {
             detect = i;
         }
     }
-    assert_true(detect >= 49 && detect <= 51);
+    assert_int_equal(detect, 50); /* residual_time_s = 50 ms */
     make(&f);
     f.est.residual_m_s = 0.2f;
     f.est.steer_homed[2] = false;
+    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
     for (int i = 0; i < 100; i++) {
-        assert_int_equal(monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 0, 1e-3f), 0);
+        assert_int_equal(estimate(&f, 0, 0), 0);
     }
+    /* Homed by its index pulse: from then on it counts. */
+    f.est.steer_homed[2] = true;
+    (void)estimate(&f, 0, 1u << 5);
+    detect = -1;
+    for (int i = 1; i <= 100 && detect < 0; i++) {
+        if ((estimate(&f, 0, 0) & MONITOR_FAULT_RESIDUAL) != 0u) {
+            detect = i;
+        }
+    }
+    assert_int_equal(detect, 49); /* the index step counted too */
+}
+
+/* Swing steering 0 through @p index_rad with amplitude 0.5 rad; the passes until a fault. */
+static int passes_until_index_fault(struct fixture *f, float index_rad)
+{
+    int passes = 0;
+    float rel_before = 0.0f;
+    for (int i = 0; i < 4000; i++) {
+        const float rel = 0.5f * sinf(0.005f * (float)i); /* swings through the index */
+        if ((rel_before < 0.0f) != (rel < 0.0f)) {
+            passes++;
+        }
+        rel_before = rel;
+        float phi = index_rad + rel;
+        phi = phi >= 3.14159265f ? phi - 6.28318531f : phi; /* [-pi, pi), as the estimator's */
+        f->est.phi_rad[0] = phi;
+        if ((estimate(f, 0, 0) & MONITOR_FAULT_INDEX) != 0u) {
+            return passes;
+        }
+    }
+    return -1;
 }
 
 static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
@@ -206,29 +306,47 @@ static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
     (void)state;
     struct fixture f;
     make(&f);
-    const bool homed[3] = {true, true, true};
-    int32_t off[3] = {100, 100, 100};
+    const int32_t off[3] = {100, 100, 100};
     memcpy(f.est.steer_offset_counts, off, sizeof(off));
+    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
     /* The index where the count puts it (offset unchanged): fine. */
-    assert_int_equal(monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 1u << 1, 1e-3f), 0);
+    assert_int_equal(estimate(&f, 0, 1u << 1), 0);
     /* Ten degrees off: a slipped count. */
     f.est.steer_offset_counts[0] = 100 + (int32_t)(0.17f / f.est_cfg.rad_per_count[1]);
-    assert_true((monitor_estimate(&f.m, &f.cfg, &f.est, off, homed, 1u << 1, 1e-3f) &
-                 MONITOR_FAULT_INDEX) != 0u);
+    assert_true((estimate(&f, 0, 1u << 1) & MONITOR_FAULT_INDEX) != 0u);
+    /* Two degrees is within the tolerance, also across the wrap of the offset. */
+    make(&f);
+    f.est.steer_offset_counts[1] = 5;
+    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    f.est.steer_offset_counts[1] = f.est_cfg.counts_per_rev[3] - 5;
+    assert_int_equal(estimate(&f, 0, 1u << 3), 0);
+    /* The first pulse homes: no offset to compare with. */
+    make(&f);
+    f.est.steer_homed[2] = false;
+    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    f.est.steer_homed[2] = true;
+    f.est.steer_offset_counts[2] = 12345;
+    assert_int_equal(estimate(&f, 0, 1u << 5), 0);
+    assert_int_equal(estimate(&f, 0, 1u << 5), 0);
     /* Passing the index angle back and forth without a pulse: the second pass. */
     make(&f);
-    uint32_t found = 0;
-    int passes = 0;
-    for (int i = 0; i < 4000 && found == 0; i++) {
-        const float phi = 0.5f * sinf(0.005f * (float)i); /* swings through the index at 0 */
-        if ((f.est.phi_rad[0] < 0.0f) != (phi < 0.0f)) {
-            passes++;
-        }
+    assert_int_equal(passes_until_index_fault(&f, 0.0f), 2);
+    /* The same with the index next to the +-pi seam of the steering angle. */
+    make_index_at(&f, 3.0f);
+    assert_int_equal(passes_until_index_fault(&f, 3.0f), 2);
+    /* A pulse at each pass: no fault. */
+    make(&f);
+    for (int i = 0; i < 4000; i++) {
+        const float phi = 0.5f * sinf(0.005f * (float)i);
+        const bool pulse = (f.est.phi_rad[0] < 0.0f) != (phi < 0.0f);
         f.est.phi_rad[0] = phi;
-        found = monitor_estimate(&f.m, &f.cfg, &f.est, f.est.steer_offset_counts, homed, 0, 1e-3f);
+        assert_int_equal(estimate(&f, 0, pulse ? 1u << 1 : 0u), 0);
     }
-    assert_true((found & MONITOR_FAULT_INDEX) != 0u);
-    assert_int_equal(passes, 2);
+    /* Not homed: no side, no passes. */
+    make(&f);
+    f.est.steer_homed[0] = false;
+    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    assert_int_equal(passes_until_index_fault(&f, 0.0f), -1);
 }
 
 static void a_fault_stops_the_controller_and_latches_until_cleared(void **state)
@@ -280,6 +398,8 @@ int main(void)
         cmocka_unit_test(fast_steady_motion_and_counter_wrap_are_no_glitch),
         cmocka_unit_test(a_jump_or_an_instant_reversal_is_a_glitch),
         cmocka_unit_test(link_loss_counts_from_the_last_heartbeat_once_armed),
+        cmocka_unit_test(a_persistence_timer_saturates_and_never_wraps),
+        cmocka_unit_test(the_times_are_whole_periods_at_every_rate),
         cmocka_unit_test(estop_input_is_a_fault_at_once),
         cmocka_unit_test(a_still_counter_the_fit_says_turns_is_stuck_after_its_time),
         cmocka_unit_test(hard_torque_without_motion_is_a_stall),
