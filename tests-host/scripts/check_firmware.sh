@@ -23,8 +23,10 @@ else
 fi
 
 # Stack: each entry's deepest call path, then the worst nesting of them all.
-# The image's own objects only (the test images' extra objects live under tests-host/).
-ci=$(find "$objdir" -name '*.ci' -not -path '*/tests-host/*' | sort)
+# The image's own objects only (the test images' extra objects live under tests-host/;
+# the libraries are in the image as obj/unity, their per-file objects are not).
+ci=$(find "$objdir" -name '*.ci' -not -path '*/tests-host/*' -not -path "$objdir/dynamics/*" \
+    -not -path "$objdir/control/*" | sort)
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
 path_bytes() {
