@@ -4,6 +4,11 @@
 
 #include "fmath.h"
 
+/* The fit takes the rates in the motor order: chain i's wheel, then its steering. */
+_Static_assert(ACTUATOR_DRIVE1 == 0 && ACTUATOR_STEER1 == 1 && ACTUATOR_DRIVE2 == 2 &&
+                   ACTUATOR_STEER2 == 3 && ACTUATOR_DRIVE3 == 4 && ACTUATOR_STEER3 == 5,
+               "joint k = 2 chain + (steering ? 1 : 0)");
+
 #define TWO_PI_F 6.28318530718f
 #define PI_F     3.14159265359f
 
@@ -14,11 +19,14 @@ static int32_t wrap_counts(int32_t x, int32_t n)
     return r < 0 ? r + n : r;
 }
 
-/* Signed difference of two 16-bit counter readings: the counters wrap. */
+/*
+ * Signed difference of two 16-bit counter readings: the counters wrap. The
+ * conversion to int16_t is modulo 2^16 (implementation-defined; GCC and
+ * Clang define it so): one sign extension.
+ */
 static int32_t counter_delta(uint16_t now, uint16_t before)
 {
-    int32_t d = (int32_t)(uint16_t)(now - before);
-    return d >= 32768 ? d - 65536 : d;
+    return (int32_t)(int16_t)(uint16_t)(now - before);
 }
 
 /* The count whose interval [c, c + 1) holds @p counts_f (|counts_f| < 2^31). */
@@ -28,14 +36,9 @@ static int32_t floor_counts(float counts_f)
     return ((float)c > counts_f) ? c - 1 : c;
 }
 
-/* @p x, within one turn of [0, n), brought into [0, n); any other x by wrap_counts(). */
+/* wrap_counts() with one test where @p x is in [0, n) already (most steps). */
 static int32_t wrap_near(int32_t x, int32_t n)
 {
-    if (x >= n) {
-        x -= n;
-    } else if (x < 0) {
-        x += n;
-    }
     return (uint32_t)x < (uint32_t)n ? x : wrap_counts(x, n);
 }
 
@@ -204,7 +207,10 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         struct estimator_joint *j = &est->joint[k];
         const int32_t delta = counter_delta(counts[k], j->last_count);
         j->last_count = counts[k];
-        j->pos_counts = wrap_near(j->pos_counts + delta, config->counts_per_rev[k]);
+        if (k % 2u == 1u) {
+            /* Only the steering angles are read from the position (steer_angle()). */
+            j->pos_counts = wrap_near(j->pos_counts + delta, config->counts_per_rev[k]);
+        }
         const float delta_f = (float)delta;
         step_rad[k] = delta_f * config->rad_per_count[k];
 
@@ -230,12 +236,6 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
     steer_trig(&est->trig, est->phi_rad, quadrant, remainder_rad);
     kin_geometry_build(model, &est->trig, &est->geom);
 
-    const float theta_dot[ROBOT_NCHAIN] = {est->joint_rate_rad_s[ACTUATOR_DRIVE1],
-                                           est->joint_rate_rad_s[ACTUATOR_DRIVE2],
-                                           est->joint_rate_rad_s[ACTUATOR_DRIVE3]};
-    const float phi_dot[ROBOT_NCHAIN] = {est->joint_rate_rad_s[ACTUATOR_STEER1],
-                                         est->joint_rate_rad_s[ACTUATOR_STEER2],
-                                         est->joint_rate_rad_s[ACTUATOR_STEER3]};
     struct kin_ls ls;
     /*
      * While homing, a caster whose angle is not yet known would poison the
@@ -248,16 +248,13 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
     /*
      * Odometry from the exact count increments (no observer lag): the same
      * least squares gives the body-frame displacement of this step, applied
-     * at the midpoint heading.
+     * at the midpoint heading. Rates and increments are in the motor order
+     * (actuator.h), wheel and steering of each chain, as the fit takes them.
      */
-    const float d_theta[ROBOT_NCHAIN] = {step_rad[ACTUATOR_DRIVE1], step_rad[ACTUATOR_DRIVE2],
-                                         step_rad[ACTUATOR_DRIVE3]};
-    const float d_phi[ROBOT_NCHAIN] = {step_rad[ACTUATOR_STEER1], step_rad[ACTUATOR_STEER2],
-                                       step_rad[ACTUATOR_STEER3]};
     float disp[3];
     bool disp_ok;
-    est->valid = kin_ls_solve_pair(&ls, theta_dot, phi_dot, est->nu, &est->residual_m_s,
-                                   est->chain_rates, d_theta, d_phi, disp, &disp_ok);
+    est->valid = kin_ls_solve_pair(&ls, est->joint_rate_rad_s, est->nu, &est->residual_m_s,
+                                   est->chain_rates, step_rad, disp, &disp_ok);
     if (disp_ok) {
         float s, c;
         midpoint_trig(est, disp[2], &s, &c);

@@ -4,8 +4,9 @@
  * forward kinematics (with its residual as the slip measure) and the world
  * pose by odometry.
  *
- * Joint positions are kept as integer counts modulo one joint revolution, so
- * endless wheel rotation never loses resolution or drifts. Rates come from a
+ * Steering positions are kept as integer counts modulo one joint revolution,
+ * so endless rotation never loses resolution or drifts; the wheels' angles
+ * are not needed (their increments are). Rates come from a
  * second-order tracking observer per joint (a PLL on the count): position and
  * velocity estimates corrected by the wrapped count error with gains
  * 2 w_n and w_n^2 (docs/control.md), stable for w_n dt < 1.
@@ -46,7 +47,9 @@ struct estimator_config {
 /** One joint's observer. */
 struct estimator_joint {
     uint16_t last_count; /**< raw counter at the previous step */
-    int32_t pos_counts;  /**< measured position, [0, counts_per_rev) */
+    /** measured position of a steering joint, [0, counts_per_rev); a drive
+     * joint's is not kept (stays 0: nothing reads a wheel's angle) */
+    int32_t pos_counts;
     /** observer position minus the measured one, counts: small, so the
      * observer keeps its resolution at any angle and never wraps */
     float est_lead_counts;

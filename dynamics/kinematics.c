@@ -248,7 +248,8 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
      */
     const struct kin_grams *g = &geom->all;
     struct kin_grams used;
-    if (use_chain != NULL) {
+    ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
+    if (!ls->all_chains) {
         /* A chain left out (its steering angle unknown) contributes nothing. */
         for (int k = 0; k < SYM3_N; k++) {
             used.eta[k] = 0.0f;
@@ -265,17 +266,19 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
         g = &used;
     }
     const float weighted_d = steer_weight * model->d_m;
+    const float wheel_sq = model->r_m * model->r_m;
+    const float steer_sq = weighted_d * weighted_d;
     ls->geom = geom;
-    ls->wheel_sq_m2 = model->r_m * model->r_m;
-    ls->steer_sq_m2 = weighted_d * weighted_d;
+    ls->wheel_sq_m2 = wheel_sq;
+    ls->steer_sq_m2 = steer_sq;
     float normal[SYM3_N];
     for (int k = 0; k < SYM3_N; k++) {
-        normal[k] = ls->wheel_sq_m2 * g->theta[k] + ls->steer_sq_m2 * g->phi[k];
+        normal[k] = wheel_sq * g->theta[k] + steer_sq * g->phi[k];
     }
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         ls->use_chain[i] = use_chain == NULL || use_chain[i];
     }
-    ls->ok = sym3_inverse(normal, ls->normal_inv);
+    ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     return ls->ok;
 }
 
@@ -288,6 +291,42 @@ static inline void ls_rhs(const struct kin_ls *ls, const float eta[3], const flo
     rhs[0] += theta[0] * wheel - eta[0] * steer;
     rhs[1] += theta[1] * wheel - eta[1] * steer;
     rhs[2] += theta[2] * wheel + (1.0f - eta[2]) * steer;
+}
+
+/*
+ * The right-hand side of all three chains: ls_rhs() without the sum's start
+ * at zero. Measurements theta_dot_i = meas[i * stride], phi_dot_i =
+ * meas[i * stride + off] (the motor order, or kin_ls_solve()'s two arrays).
+ */
+/* Chain @p i's term of the right-hand side (ls_rhs()). */
+static inline void ls_rhs_term(const struct kin_ls *ls, const struct kin_geometry *geom, unsigned i,
+                               float theta_dot, float phi_dot, float t[3])
+{
+    const float *eta = geom->g_eta[i];
+    const float *theta = geom->g_theta[i];
+    const float wheel = ls->wheel_sq_m2 * theta_dot;
+    const float steer = ls->steer_sq_m2 * phi_dot;
+    t[0] = theta[0] * wheel - eta[0] * steer;
+    t[1] = theta[1] * wheel - eta[1] * steer;
+    t[2] = theta[2] * wheel + (1.0f - eta[2]) * steer;
+}
+
+static inline void ls_rhs_all(const struct kin_ls *ls, const struct kin_geometry *geom,
+                              const float *theta_dot, const float *phi_dot, unsigned stride,
+                              float rhs[3])
+{
+    float sum[3];
+    ls_rhs_term(ls, geom, 0u, theta_dot[0], phi_dot[0], sum);
+    for (unsigned i = 1; i < ROBOT_NCHAIN; i++) {
+        float t[3];
+        ls_rhs_term(ls, geom, i, theta_dot[i * stride], phi_dot[i * stride], t);
+        sum[0] += t[0];
+        sum[1] += t[1];
+        sum[2] += t[2];
+    }
+    rhs[0] = sum[0];
+    rhs[1] = sum[1];
+    rhs[2] = sum[2];
 }
 
 /* nu = N^-1 rhs, zero and false if not finite (or the fit failed). */
@@ -346,9 +385,14 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
 {
     const struct kin_geometry *geom = ls->geom;
     float rhs[3] = {0.0f, 0.0f, 0.0f};
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        if (ls->use_chain[i]) {
-            ls_rhs(ls, geom->g_eta[i], geom->g_theta[i], theta_dot_rad_s[i], phi_dot_rad_s[i], rhs);
+    if (ls->all_chains) {
+        ls_rhs_all(ls, geom, theta_dot_rad_s, phi_dot_rad_s, 1u, rhs);
+    } else {
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            if (ls->use_chain[i]) {
+                ls_rhs(ls, geom->g_eta[i], geom->g_theta[i], theta_dot_rad_s[i], phi_dot_rad_s[i],
+                       rhs);
+            }
         }
     }
     const bool ok = ls_finish(ls, rhs, nu);
@@ -358,26 +402,86 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
     return ok;
 }
 
-bool kin_ls_solve_pair(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
-                       const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s,
-                       float rates[ROBOT_NCHAIN][3], const float d_theta_rad[ROBOT_NCHAIN],
-                       const float d_phi_rad[ROBOT_NCHAIN], float disp[3], bool *disp_ok)
+/* kin_ls_solve_pair() with a chain left out (homing): two kin_ls_solve() calls. */
+static bool ls_solve_pair_some(const struct kin_ls *ls, const float rates_rad_s[2 * ROBOT_NCHAIN],
+                               float nu[3], float *residual_m_s, float rates[ROBOT_NCHAIN][3],
+                               const float steps_rad[2 * ROBOT_NCHAIN], float disp[3],
+                               bool *disp_ok)
 {
-    const struct kin_geometry *geom = ls->geom;
-    float rhs[3] = {0.0f, 0.0f, 0.0f};
-    float rhs_d[3] = {0.0f, 0.0f, 0.0f};
+    float theta_dot[ROBOT_NCHAIN], phi_dot[ROBOT_NCHAIN], d_theta[ROBOT_NCHAIN],
+        d_phi[ROBOT_NCHAIN];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        if (ls->use_chain[i]) {
-            const float eta[3] = {geom->g_eta[i][0], geom->g_eta[i][1], geom->g_eta[i][2]};
-            const float theta[3] = {geom->g_theta[i][0], geom->g_theta[i][1], geom->g_theta[i][2]};
-            ls_rhs(ls, eta, theta, theta_dot_rad_s[i], phi_dot_rad_s[i], rhs);
-            ls_rhs(ls, eta, theta, d_theta_rad[i], d_phi_rad[i], rhs_d);
-        }
+        theta_dot[i] = rates_rad_s[2u * i];
+        phi_dot[i] = rates_rad_s[2u * i + 1u];
+        d_theta[i] = steps_rad[2u * i];
+        d_phi[i] = steps_rad[2u * i + 1u];
     }
-    *disp_ok = ls_finish(ls, rhs_d, disp);
-    const bool ok = ls_finish(ls, rhs, nu);
-    ls_residual(ls, theta_dot_rad_s, phi_dot_rad_s, nu, ok, residual_m_s, rates);
+    float d[3];
+    *disp_ok = kin_ls_solve(ls, d_theta, d_phi, d, NULL, NULL);
+    const bool ok = kin_ls_solve(ls, theta_dot, phi_dot, nu, residual_m_s, rates);
+    for (int a = 0; a < 3; a++) {
+        disp[a] = d[a];
+    }
     return ok;
+}
+
+/*
+ * The outputs are restrict (the header asks them not to overlap the inputs):
+ * otherwise every store would force the rows and measurements to be loaded
+ * again.
+ */
+bool kin_ls_solve_pair(const struct kin_ls *restrict ls,
+                       const float rates_rad_s[restrict 2 * ROBOT_NCHAIN], float nu[restrict 3],
+                       float *restrict residual_m_s, float rates[restrict ROBOT_NCHAIN][3],
+                       const float steps_rad[restrict 2 * ROBOT_NCHAIN], float disp[restrict 3],
+                       bool *restrict disp_ok)
+{
+    if (!ls->all_chains || !ls->ok) {
+        return ls_solve_pair_some(ls, rates_rad_s, nu, residual_m_s, rates, steps_rad, disp,
+                                  disp_ok);
+    }
+    const struct kin_geometry *restrict geom = ls->geom;
+    float rhs[3], rhs_d[3];
+    ls_rhs_all(ls, geom, &rates_rad_s[0], &rates_rad_s[1], 2u, rhs);
+    ls_rhs_all(ls, geom, &steps_rad[0], &steps_rad[1], 2u, rhs_d);
+    /* ls_finish() of each, as kin_ls_solve() */
+    float x[3], x_d[3];
+    sym3_mul_vec(ls->normal_inv, rhs_d, x_d);
+    sym3_mul_vec(ls->normal_inv, rhs, x);
+    const bool ok_d = fmath_isfinitef(x_d[0] + x_d[1] + x_d[2]);
+    for (int a = 0; a < 3; a++) {
+        disp[a] = ok_d ? x_d[a] : 0.0f;
+    }
+    *disp_ok = ok_d;
+    if (!fmath_isfinitef(x[0] + x[1] + x[2])) {
+        /* As ls_finish() and ls_residual(): a failed fit leaves zeros. */
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            nu[i] = 0.0f;
+            for (int j = 0; j < 3; j++) {
+                rates[i][j] = 0.0f;
+            }
+        }
+        *residual_m_s = 0.0f;
+        return false;
+    }
+    /* ls_residual() with every chain used */
+    float sum_sq = 0.0f;
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        const float eta_dot = vec3_dot(geom->g_eta[i], x);
+        const float theta_fit = vec3_dot(geom->g_theta[i], x);
+        const float phi_fit = x[2] - eta_dot;
+        const float e_wheel = rates_rad_s[2u * i] - theta_fit;
+        const float e_steer = rates_rad_s[2u * i + 1u] - phi_fit;
+        sum_sq += ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
+        rates[i][KIN_ETA] = eta_dot;
+        rates[i][KIN_THETA] = theta_fit;
+        rates[i][KIN_PHI] = phi_fit;
+    }
+    *residual_m_s = fmath_sqrtf(sum_sq);
+    for (int a = 0; a < 3; a++) {
+        nu[a] = x[a];
+    }
+    return true;
 }
 
 bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig,

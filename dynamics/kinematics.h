@@ -159,7 +159,8 @@ struct kin_ls {
     float normal_inv[SYM3_N];
     float wheel_sq_m2, steer_sq_m2; /**< r^2 and (steer_weight d)^2 */
     bool use_chain[ROBOT_NCHAIN];
-    bool ok; /**< false: the normal matrix was not invertible (non-finite phi) */
+    bool all_chains; /**< every use_chain true: the solves take their branch-free path */
+    bool ok;         /**< false: the normal matrix was not invertible (non-finite phi) */
 };
 
 /**
@@ -188,14 +189,22 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
 
 /**
  * kin_ls_solve() of the measured rates, with their residual and joint rates,
- * and of the step's increments @p d_theta_rad, @p d_phi_rad (the odometry's
- * displacement @p disp, its success in @p disp_ok), in one pass over the
- * rows: the same bits as two kin_ls_solve() calls.
+ * and of the step's increments (the odometry's displacement @p disp, its
+ * success in @p disp_ok), in one pass over the rows: the same bits as two
+ * kin_ls_solve() calls. Both inputs come in the motor order of the encoders,
+ * chain i's wheel at [2 i] and its steering at [2 i + 1]. No output may
+ * overlap an input or the fit's geometry.
+ * @param rates_rad_s  measured joint rates (theta_dot_i, phi_dot_i), rad/s
+ * @param nu           best-fit body velocity
+ * @param residual_m_s the residual as kin_forward_ls(), not NULL
+ * @param rates        joint rates of the fitted @p nu as kin_ls_solve(), not NULL
+ * @param steps_rad    the step's joint increments (d_theta_i, d_phi_i), rad
+ * @param disp         best-fit displacement of the step
+ * @param disp_ok      whether that fit succeeded
  * @return the rates' fit succeeded. Context: ISR-safe.
  */
-bool kin_ls_solve_pair(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCHAIN],
-                       const float phi_dot_rad_s[ROBOT_NCHAIN], float nu[3], float *residual_m_s,
-                       float rates[ROBOT_NCHAIN][3], const float d_theta_rad[ROBOT_NCHAIN],
-                       const float d_phi_rad[ROBOT_NCHAIN], float disp[3], bool *disp_ok);
+bool kin_ls_solve_pair(const struct kin_ls *ls, const float rates_rad_s[2 * ROBOT_NCHAIN],
+                       float nu[3], float *residual_m_s, float rates[ROBOT_NCHAIN][3],
+                       const float steps_rad[2 * ROBOT_NCHAIN], float disp[3], bool *disp_ok);
 
 #endif /* OMNICASTER_KINEMATICS_H */

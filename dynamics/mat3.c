@@ -1,27 +1,8 @@
 #include "mat3.h"
 
-#include "fmath.h"
-
 bool sym3_inverse(const float a[SYM3_N], float inv[SYM3_N])
 {
-    const float c00 = a[SYM3_11] * a[SYM3_22] - a[SYM3_12] * a[SYM3_12];
-    const float c01 = a[SYM3_02] * a[SYM3_12] - a[SYM3_01] * a[SYM3_22];
-    const float c02 = a[SYM3_01] * a[SYM3_12] - a[SYM3_02] * a[SYM3_11];
-    const float det = a[SYM3_00] * c00 + a[SYM3_01] * c01 + a[SYM3_02] * c02;
-    if (!(det > 0.0f) || !fmath_isfinitef(det)) {
-        return false;
-    }
-    const float c11 = a[SYM3_00] * a[SYM3_22] - a[SYM3_02] * a[SYM3_02];
-    const float c12 = a[SYM3_01] * a[SYM3_02] - a[SYM3_00] * a[SYM3_12];
-    const float c22 = a[SYM3_00] * a[SYM3_11] - a[SYM3_01] * a[SYM3_01];
-    const float k = 1.0f / det;
-    inv[SYM3_00] = c00 * k;
-    inv[SYM3_01] = c01 * k;
-    inv[SYM3_02] = c02 * k;
-    inv[SYM3_11] = c11 * k;
-    inv[SYM3_12] = c12 * k;
-    inv[SYM3_22] = c22 * k;
-    return true;
+    return sym3_inverse_inline(a, inv);
 }
 
 bool mat3_sym_inverse(const float a[3][3], float inv[3][3])

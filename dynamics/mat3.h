@@ -16,6 +16,33 @@ enum mat3_sym_entry { SYM3_00 = 0, SYM3_01, SYM3_02, SYM3_11, SYM3_12, SYM3_22, 
  */
 bool sym3_inverse(const float a[SYM3_N], float inv[SYM3_N]);
 
+/**
+ * sym3_inverse(), inline for a caller that inverts in its own step (the
+ * least-squares fit): the same bits. Context: ISR-safe.
+ */
+static inline bool sym3_inverse_inline(const float a[SYM3_N], float inv[SYM3_N])
+{
+    const float c00 = a[SYM3_11] * a[SYM3_22] - a[SYM3_12] * a[SYM3_12];
+    const float c01 = a[SYM3_02] * a[SYM3_12] - a[SYM3_01] * a[SYM3_22];
+    const float c02 = a[SYM3_01] * a[SYM3_12] - a[SYM3_02] * a[SYM3_11];
+    const float det = a[SYM3_00] * c00 + a[SYM3_01] * c01 + a[SYM3_02] * c02;
+    /* Not positive, or infinite (a NaN fails the first test). */
+    if (!(det > 0.0f) || !(det <= 3.402823466e+38f)) {
+        return false;
+    }
+    const float c11 = a[SYM3_00] * a[SYM3_22] - a[SYM3_02] * a[SYM3_02];
+    const float c12 = a[SYM3_01] * a[SYM3_02] - a[SYM3_00] * a[SYM3_12];
+    const float c22 = a[SYM3_00] * a[SYM3_11] - a[SYM3_01] * a[SYM3_01];
+    const float k = 1.0f / det;
+    inv[SYM3_00] = c00 * k;
+    inv[SYM3_01] = c01 * k;
+    inv[SYM3_02] = c02 * k;
+    inv[SYM3_11] = c11 * k;
+    inv[SYM3_12] = c12 * k;
+    inv[SYM3_22] = c22 * k;
+    return true;
+}
+
 /** out = a v for a packed symmetric @p a. @p out must not alias @p v. Context: ISR-safe. */
 static inline void sym3_mul_vec(const float a[SYM3_N], const float v[3], float out[3])
 {

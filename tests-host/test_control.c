@@ -47,45 +47,54 @@ static void wheel_through_many_counter_wraps_has_no_estimate_jump(void **state)
     struct fixture f;
     make_fixture(&f);
     const double gear = f.act.drive_gear_ratio, cpr = f.act.counts_per_motor_rev;
-    const double rate = 40.0; /* rad/s at the wheel: 1 m/s */
+    const double steer_gear = f.act.steer_gear_ratio;
+    const double rate = 40.0;      /* rad/s at the wheel: 1 m/s */
+    const double steer_rate = 4.0; /* rad/s of steering 1, which keeps its position */
     const float dt = 1e-3f;
     uint16_t counts[6];
     for (int k = 0; k < 6; k++) {
-        counts[k] = encoder_count(0.0, gear, cpr, (uint16_t)(60000 + k));
+        counts[k] = encoder_count(0.0, k == 1 ? steer_gear : gear, cpr, (uint16_t)(60000 + k));
     }
     struct estimator est;
     const float pose[3] = {0, 0, 0}, phi[3] = {0, 0, 0};
     estimator_init(&est, &f.cfg, counts, pose, phi);
     const uint16_t idx[6] = {0};
-    long wraps = 0;
-    uint16_t prev = counts[0];
-    double worst_rate_err = 0.0, angle = 0.0;
+    long wraps = 0, steer_wraps = 0;
+    uint16_t prev = counts[0], steer_prev = counts[1];
+    double worst_rate_err = 0.0, angle = 0.0, steer_angle = 0.0;
     for (int step = 1; step <= 20000; step++) {
-        /* Drive 1 spins forward 10 s, then backward 10 s; everything else at rest. */
+        /* Drive 1 and steering 1 turn forward 10 s, then backward 10 s; the rest at rest. */
         angle += (step <= 10000 ? rate : -rate) * (double)dt;
+        steer_angle += (step <= 10000 ? steer_rate : -steer_rate) * (double)dt;
         counts[0] = encoder_count(angle, gear, cpr, 60000);
+        counts[1] = encoder_count(steer_angle, steer_gear, cpr, 60001);
         if ((step <= 10000 && counts[0] < prev) || (step > 10000 && counts[0] > prev)) {
             wraps++;
         }
+        if ((step <= 10000 && counts[1] < steer_prev) || (step > 10000 && counts[1] > steer_prev)) {
+            steer_wraps++;
+        }
         prev = counts[0];
+        steer_prev = counts[1];
         estimator_update(&est, &f.cfg, &f.model, counts, 0, idx, dt);
         /* Past the observer's transient (and away from the reversal) the rate is steady. */
         if ((step > 200 && step <= 10000) || step > 10200) {
             const double want = step <= 10000 ? rate : -rate;
             worst_rate_err = fmax(worst_rate_err, fabs((double)est.joint_rate_rad_s[0] - want));
         }
-        /* The position state is the count modulo one wheel turn: never out of range. */
-        assert_true(est.joint[0].pos_counts >= 0 &&
-                    est.joint[0].pos_counts < f.cfg.counts_per_rev[0]);
+        /* The steering position is the count modulo one turn: never out of range. */
+        assert_true(est.joint[1].pos_counts >= 0 &&
+                    est.joint[1].pos_counts < f.cfg.counts_per_rev[1]);
     }
-    print_message("%ld 16-bit wraps; max rate error %.3g rad/s at 40 rad/s\n", wraps,
-                  worst_rate_err);
+    print_message("%ld and %ld 16-bit wraps; max rate error %.3g rad/s at 40 rad/s\n", wraps,
+                  steer_wraps, worst_rate_err);
     assert_true(wraps >= 40);
+    assert_true(steer_wraps >= 20);
     /* One count per step of quantization at 1 kHz is 0.08 rad/s; the observer filters it. */
     assert_true(worst_rate_err < 0.05);
-    /* Back at the start angle (to rounding): no count was lost over 150 wraps. */
-    const int32_t pos = est.joint[0].pos_counts;
-    assert_true(pos == 0 || pos == f.cfg.counts_per_rev[0] - 1);
+    /* Back at the start angle (to rounding): no count was lost over the wraps. */
+    const int32_t pos = est.joint[1].pos_counts;
+    assert_true(pos == 0 || pos == f.cfg.counts_per_rev[1] - 1);
 }
 
 /*

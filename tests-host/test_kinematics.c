@@ -421,13 +421,22 @@ static void fused_pair_solve_gives_the_bits_of_two_solves(void **state)
         const bool use[3] = {n % 3 != 0, true, n % 3 != 1};
         struct kin_ls ls;
         kin_ls_prepare(&model, &geom, 0.1f, n % 2 == 0 ? NULL : use, &ls);
+        /* Both paths: every chain (the branch-free one) and one chain left out (homing). */
+        assert_int_equal(ls.all_chains, n % 2 == 0 || n % 3 == 2);
         float nu_a[3], res_a, rates_a[3][3], disp_a[3];
         const bool ok_a = kin_ls_solve(&ls, theta_dot, phi_dot, nu_a, &res_a, rates_a);
         const bool disp_ok_a = kin_ls_solve(&ls, d_theta, d_phi, disp_a, NULL, NULL);
+        float joint_rates[6], joint_steps[6];
+        for (int i = 0; i < 3; i++) {
+            joint_rates[2 * i] = theta_dot[i];
+            joint_rates[2 * i + 1] = phi_dot[i];
+            joint_steps[2 * i] = d_theta[i];
+            joint_steps[2 * i + 1] = d_phi[i];
+        }
         float nu_b[3], res_b, rates_b[3][3], disp_b[3];
         bool disp_ok_b = false;
-        const bool ok_b = kin_ls_solve_pair(&ls, theta_dot, phi_dot, nu_b, &res_b, rates_b, d_theta,
-                                            d_phi, disp_b, &disp_ok_b);
+        const bool ok_b = kin_ls_solve_pair(&ls, joint_rates, nu_b, &res_b, rates_b, joint_steps,
+                                            disp_b, &disp_ok_b);
         assert_int_equal(ok_a, ok_b);
         assert_int_equal(disp_ok_a, disp_ok_b);
         assert_memory_equal(nu_a, nu_b, sizeof(nu_a));
