@@ -441,18 +441,21 @@ bool kin_ls_solve_pair(const struct kin_ls *restrict ls,
                                   disp_ok);
     }
     const struct kin_geometry *restrict geom = ls->geom;
+    /*
+     * The displacement first, as ls_finish() in kin_ls_solve(), and stored:
+     * one solve at a time keeps the values in registers.
+     */
     float rhs[3], rhs_d[3];
-    ls_rhs_all(ls, geom, &rates_rad_s[0], &rates_rad_s[1], 2u, rhs);
-    ls_rhs_all(ls, geom, &steps_rad[0], &steps_rad[1], 2u, rhs_d);
-    /* ls_finish() of each, as kin_ls_solve() */
     float x[3], x_d[3];
+    ls_rhs_all(ls, geom, &steps_rad[0], &steps_rad[1], 2u, rhs_d);
     sym3_mul_vec(ls->normal_inv, rhs_d, x_d);
-    sym3_mul_vec(ls->normal_inv, rhs, x);
     const bool ok_d = fmath_isfinitef(x_d[0] + x_d[1] + x_d[2]);
     for (int a = 0; a < 3; a++) {
         disp[a] = ok_d ? x_d[a] : 0.0f;
     }
     *disp_ok = ok_d;
+    ls_rhs_all(ls, geom, &rates_rad_s[0], &rates_rad_s[1], 2u, rhs);
+    sym3_mul_vec(ls->normal_inv, rhs, x);
     if (!fmath_isfinitef(x[0] + x[1] + x[2])) {
         /* As ls_finish() and ls_residual(): a failed fit leaves zeros. */
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
