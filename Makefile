@@ -66,7 +66,7 @@ TARGET_LIB_OPT := -O3 -fno-tree-loop-distribute-patterns
 # more (docs/step-cost.md: 2747 -> 2494 instructions a step, 13 KiB more flash).
 # Unlike -flto this keeps -fstack-usage and -fcallgraph-info true of the code
 # that runs (check_firmware.sh). The per-file objects serve check_target_objects.
-TARGET_UNITY_OPT := --param max-inline-insns-auto=400
+TARGET_UNITY_OPT := --param max-inline-insns-auto=800
 
 # Host programs (tests-host/): the command line, the oracle and the plant built on it.
 ORACLE_SRC := tests-host/oracle/oracle.c tests-host/plant/plant.c
@@ -160,7 +160,7 @@ $(LIB_UNITY): FORCE
 	$(Q)for f in $(sort $(LIB_SRC)); do printf '#include "%s"\n' "$$f" >> $@.tmp; done
 	$(Q)if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
 
-$(LIB_UNITY_OBJ): $(LIB_UNITY)
+$(LIB_UNITY_OBJ): $(LIB_UNITY) Makefile
 	@mkdir -p $(dir $@)
 	@echo "  CC      $(LIB_UNITY) (cortex-m4f, the libraries in one unit)"
 	$(Q)$(TARGET_CC) $(TARGET_CFLAGS) $(TARGET_LIB_OPT) $(TARGET_UNITY_OPT) -I. -c -o $@ $<
