@@ -42,6 +42,43 @@ static int32_t wrap_near(int32_t x, int32_t n)
     return (uint32_t)x < (uint32_t)n ? x : wrap_counts(x, n);
 }
 
+/*
+ * sin and cos of h half counts of a joint with n counts a turn (n divisible
+ * by 4): the nearest whole quarter turn in integers (exact), the remainder
+ * through the polynomials.
+ */
+static void sincos_half_counts(int32_t h, int32_t n, float *sin_out, float *cos_out)
+{
+    const int32_t quarter_h = n / 2; /* half counts a quarter turn */
+    const int32_t q = (h + quarter_h / 2) / quarter_h;
+    const float r[3] = {(float)(h - q * quarter_h) * (PI_F / (float)n), 0.0f, 0.0f};
+    const uint32_t quadrant[3] = {(uint32_t)q & 3u, 0u, 0u};
+    float s[3], c[3];
+    fmath_sincos_quadrant3(r, quadrant, s, c);
+    *sin_out = s[0];
+    *cos_out = c[0];
+}
+
+/* The steering table (estimator.h), or none when the steering joints differ or it would not fit. */
+static void build_trig_table(struct estimator_trig_table *t, const struct estimator_config *config)
+{
+    const int32_t n = config->counts_per_rev[ACTUATOR_STEER1];
+    t->counts_per_rev = 0;
+    if (n != config->counts_per_rev[ACTUATOR_STEER2] ||
+        n != config->counts_per_rev[ACTUATOR_STEER3] || n % 4 != 0 || n <= 0 ||
+        n > ESTIMATOR_TRIG_COARSE_MAX * ESTIMATOR_TRIG_FINE) {
+        return;
+    }
+    const int32_t n_coarse = (n + ESTIMATOR_TRIG_FINE - 1) / ESTIMATOR_TRIG_FINE;
+    for (int32_t hi = 0; hi < n_coarse; hi++) {
+        sincos_half_counts(2 * hi * ESTIMATOR_TRIG_FINE, n, &t->coarse[hi][0], &t->coarse[hi][1]);
+    }
+    for (int32_t lo = 0; lo < ESTIMATOR_TRIG_FINE; lo++) {
+        sincos_half_counts(2 * lo + 1, n, &t->fine[lo][0], &t->fine[lo][1]);
+    }
+    t->counts_per_rev = n;
+}
+
 void estimator_configure(struct estimator_config *config, const struct actuator_params *act,
                          float bandwidth_rad_s)
 {
@@ -57,54 +94,65 @@ void estimator_configure(struct estimator_config *config, const struct actuator_
     }
     config->observer_bandwidth_rad_s = bandwidth_rad_s;
     config->steer_weight = ESTIMATOR_STEER_WEIGHT;
+    build_trig_table(&config->steer_trig, config);
 }
 
 /*
  * Steering angle of chain @p i from its count and offset, in [-pi, pi), and
- * the quarter turns and remainder of the same angle for its sine and cosine:
- * angle = quadrant pi/2 + remainder, |remainder| <= pi/4 + half a count.
- * Without a whole number of counts per quarter turn, quadrant is 4 and the
- * remainder the angle itself (to be reduced by fmath_sincosf()).
+ * the count @p count_out it comes from, in [0, counts_per_rev).
  */
 static float steer_angle(const struct estimator *est, const struct estimator_config *config,
-                         unsigned i, uint32_t *quadrant, float *remainder_rad)
+                         unsigned i, int32_t *count_out)
 {
     const unsigned k = 2u * i + 1u;
     const int32_t n = config->counts_per_rev[k];
     /* Both terms lie in [0, n). */
     int32_t c = est->joint[k].pos_counts + est->steer_offset_counts[i];
     c = c >= n ? c - n : c;
+    *count_out = c;
     /*
      * A count c means the angle lies in [c, c + 1) counts: its centre is the
      * unbiased estimate (the interval's start would bias every caster's
      * rolling direction by half a count, a drift of 3e-5 of the distance).
      */
-    const float rad_per_count = config->rad_per_count[k];
-    const float a = ((float)c + 0.5f) * rad_per_count;
-    const int32_t quarter = config->quarter_counts[k];
-    if (quarter != 0) {
-        /* The nearest whole quarter turn, in integers: exact. */
-        const int32_t half_quarter = quarter / 2;
-        const int32_t q = (c + half_quarter) / quarter;
-        *quadrant = (uint32_t)q & 3u; /* q is 4 just below a whole turn */
-        *remainder_rad = ((float)(c - q * quarter) + 0.5f) * rad_per_count;
-    } else {
-        *quadrant = 4u;
-        *remainder_rad = a;
-    }
+    const float a = ((float)c + 0.5f) * config->rad_per_count[k];
     return a >= PI_F ? a - TWO_PI_F : a;
 }
 
-/* The sines and cosines of the steering angles that steer_angle() gave. */
-static void steer_trig(struct kin_trig *trig, const float phi_rad[ROBOT_NCHAIN],
-                       const uint32_t quadrant[ROBOT_NCHAIN],
-                       const float remainder_rad[ROBOT_NCHAIN])
+/*
+ * The sines and cosines of the steering angles at @p count (steer_angle()):
+ * from the table; without one, the nearest whole quarter turn in integers and
+ * the polynomials; without a whole number of counts a quarter turn, the
+ * float angles through fmath_sincosf().
+ */
+static void steer_trig(struct kin_trig *trig, const struct estimator_config *config,
+                       const int32_t count[ROBOT_NCHAIN], const float phi_rad[ROBOT_NCHAIN])
 {
-    if (quadrant[0] < 4u && quadrant[1] < 4u && quadrant[2] < 4u) {
-        fmath_sincos_quadrant3(remainder_rad, quadrant, trig->sin_phi, trig->cos_phi);
-    } else {
-        kin_trig_from_phi(trig, phi_rad);
+    const struct estimator_trig_table *t = &config->steer_trig;
+    if (t->counts_per_rev != 0) {
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            const float *a = t->coarse[(uint32_t)count[i] / ESTIMATOR_TRIG_FINE];
+            const float *b = t->fine[(uint32_t)count[i] % ESTIMATOR_TRIG_FINE];
+            trig->sin_phi[i] = a[0] * b[1] + a[1] * b[0];
+            trig->cos_phi[i] = a[1] * b[1] - a[0] * b[0];
+        }
+        return;
     }
+    uint32_t quadrant[ROBOT_NCHAIN];
+    float remainder_rad[ROBOT_NCHAIN];
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        const unsigned k = 2u * i + 1u;
+        const int32_t quarter = config->quarter_counts[k];
+        if (quarter == 0) {
+            kin_trig_from_phi(trig, phi_rad);
+            return;
+        }
+        /* The nearest whole quarter turn, in integers: exact. */
+        const int32_t q = (count[i] + quarter / 2) / quarter;
+        quadrant[i] = (uint32_t)q & 3u; /* q is 4 just below a whole turn */
+        remainder_rad[i] = ((float)(count[i] - q * quarter) + 0.5f) * config->rad_per_count[k];
+    }
+    fmath_sincos_quadrant3(remainder_rad, quadrant, trig->sin_phi, trig->cos_phi);
 }
 
 void estimator_init(struct estimator *est, const struct estimator_config *config,
@@ -118,8 +166,7 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
         est->joint[k].est_vel_counts_s = 0.0f;
         est->joint_rate_rad_s[k] = 0.0f;
     }
-    uint32_t quadrant[ROBOT_NCHAIN];
-    float remainder_rad[ROBOT_NCHAIN];
+    int32_t steer_count[ROBOT_NCHAIN];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         const unsigned k = 2u * i + 1u;
         if (known_phi_rad != NULL) {
@@ -132,9 +179,9 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
             est->steer_offset_counts[i] = 0;
             est->steer_homed[i] = false;
         }
-        est->phi_rad[i] = steer_angle(est, config, i, &quadrant[i], &remainder_rad[i]);
+        est->phi_rad[i] = steer_angle(est, config, i, &steer_count[i]);
     }
-    steer_trig(&est->trig, est->phi_rad, quadrant, remainder_rad);
+    steer_trig(&est->trig, config, steer_count, est->phi_rad);
     est->gains_dt_s = 0.0f;
     for (int a = 0; a < 3; a++) {
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
@@ -148,28 +195,6 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
     fmath_sincosf(est->pose[2], &est->sin_heading, &est->cos_heading);
     est->residual_m_s = 0.0f;
     est->valid = true;
-}
-
-/*
- * sin and cos of the heading turned by half of @p turn_rad (this step's
- * rotation), the odometry's midpoint: the kept sin/cos of the heading turned
- * by the series of the half angle h, cos h = 1 - h^2/2, sin h = h - h^3/6,
- * within 4.2e-10 of the exact values for |h| <= 0.01 rad (10 rad/s at 1 kHz);
- * a larger step takes fmath_sincosf().
- */
-static void midpoint_trig(const struct estimator *est, float turn_rad, float *sin_out,
-                          float *cos_out)
-{
-    const float h = 0.5f * turn_rad;
-    if (!(fmath_absf(h) <= 0.01f)) {
-        fmath_sincosf(est->pose[2] + h, sin_out, cos_out);
-        return;
-    }
-    const float h2 = h * h;
-    const float ch = 1.0f - 0.5f * h2;
-    const float sh = h - h * h2 * (1.0f / 6.0f);
-    *sin_out = est->sin_heading * ch + est->cos_heading * sh;
-    *cos_out = est->cos_heading * ch - est->sin_heading * sh;
 }
 
 /* An index pulse fixes the offset: the latched count is steer_index_rad. */
@@ -224,16 +249,15 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         j->est_vel_counts_s -= k_vel * lead;
         est->joint_rate_rad_s[k] = j->est_vel_counts_s * config->rad_per_count[k];
     }
-    uint32_t quadrant[ROBOT_NCHAIN];
-    float remainder_rad[ROBOT_NCHAIN];
+    int32_t steer_count[ROBOT_NCHAIN];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         const unsigned k = 2u * i + 1u;
         if ((index_flags & (1u << k)) != 0u) {
             home_on_index(est, config, i, counts[k], index_counts[k]);
         }
-        est->phi_rad[i] = steer_angle(est, config, i, &quadrant[i], &remainder_rad[i]);
+        est->phi_rad[i] = steer_angle(est, config, i, &steer_count[i]);
     }
-    steer_trig(&est->trig, est->phi_rad, quadrant, remainder_rad);
+    steer_trig(&est->trig, config, steer_count, est->phi_rad);
     kin_geometry_build(model, &est->trig, &est->geom);
 
     struct kin_ls ls;
@@ -257,7 +281,8 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
                                    est->chain_rates, step_rad, disp, &disp_ok);
     if (disp_ok) {
         float s, c;
-        midpoint_trig(est, disp[2], &s, &c);
+        /* The midpoint heading: the kept sin/cos turned by half the step's rotation. */
+        fmath_turn_small(est->sin_heading, est->cos_heading, 0.5f * disp[2], &s, &c);
         fmath_accumulate(&est->pose[0], &est->pose_carry[0], c * disp[0] - s * disp[1]);
         fmath_accumulate(&est->pose[1], &est->pose_carry[1], s * disp[0] + c * disp[1]);
         fmath_accumulate(&est->pose[2], &est->pose_carry[2], disp[2]);
@@ -266,7 +291,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
             /* A whole turn is removed; the compensation stays with the fraction. */
             est->pose[2] = wrapped;
         }
-        fmath_sincosf(est->pose[2], &est->sin_heading, &est->cos_heading);
+        fmath_sincosf_near(est->pose[2], &est->sin_heading, &est->cos_heading);
     } else {
         est->valid = false;
     }

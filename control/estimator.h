@@ -32,6 +32,24 @@
 /* Largest observer bandwidth times period used (stability needs < 1). */
 #define ESTIMATOR_MAX_WN_DT 0.35f
 
+/*
+ * The steering sine/cosine table: a count c of the steering encoder is
+ * c = hi ESTIMATOR_TRIG_FINE + lo, its angle the coarse angle of hi plus the
+ * fine angle of lo (the count's centre, + half a count), and
+ * sin(a + b) = sin a cos b + cos a sin b: four products instead of a
+ * polynomial and a quadrant. Built once from the exact integer reduction;
+ * sized for up to ESTIMATOR_TRIG_COARSE_MAX * ESTIMATOR_TRIG_FINE counts a
+ * turn (the default robot has 204800), beyond which the polynomial serves.
+ */
+#define ESTIMATOR_TRIG_FINE       256
+#define ESTIMATOR_TRIG_COARSE_MAX 1024
+
+struct estimator_trig_table {
+    int32_t counts_per_rev;                     /**< of all three steering joints; 0: no table */
+    float coarse[ESTIMATOR_TRIG_COARSE_MAX][2]; /**< sin, cos of hi * FINE counts */
+    float fine[ESTIMATOR_TRIG_FINE][2];         /**< sin, cos of lo + 1/2 counts */
+};
+
 /** Constants derived from the actuator parameters and the observer bandwidth. */
 struct estimator_config {
     int32_t counts_per_rev[ACTUATOR_NJOINT]; /**< per joint revolution */
@@ -39,6 +57,7 @@ struct estimator_config {
      * reduces the float angle, fmath_sincosf(), instead of the count) */
     int32_t quarter_counts[ACTUATOR_NJOINT];
     float rad_per_count[ACTUATOR_NJOINT];
+    struct estimator_trig_table steer_trig; /**< the steering angles' sin/cos (above) */
     float steer_index_rad[ROBOT_NCHAIN];
     float observer_bandwidth_rad_s; /**< w_n, capped per step at ESTIMATOR_MAX_WN_DT / dt */
     float steer_weight;             /**< weight of the steering rows in the fits (kin_forward_ls) */

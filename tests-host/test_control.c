@@ -99,21 +99,25 @@ static void wheel_through_many_counter_wraps_has_no_estimate_jump(void **state)
 
 /*
  * The steering sin/cos come from the integer count (whole quarter turns and a
- * remainder): within 1.5e-7 of the double sin/cos of the count's centre over
- * turns of every steering joint, for a count per turn divisible by 4; one
- * that is not takes the float angle through fmath_sincosf(), within 4e-7.
+ * remainder, or the table built from them): within 1.5e-7 of the double
+ * sin/cos of the count's centre over turns of every steering joint, for a
+ * count per turn divisible by 4; one that is not takes the float angle
+ * through fmath_sincosf(), within 4e-7.
  */
 static void steering_trig_from_counts_matches_double(void **state)
 {
     (void)state;
-    const float motor_counts[2] = {4096.0f, 4095.0f}; /* 204800 and 204750 per steering turn */
-    for (int variant = 0; variant < 2; variant++) {
+    /* 204800 a steering turn (the table), 409600 (too many for it: integer quarter turns
+     * and the polynomials) and 204750 (no whole quarter turn: the float angle). */
+    const float motor_counts[3] = {4096.0f, 8192.0f, 4095.0f};
+    for (int variant = 0; variant < 3; variant++) {
         struct fixture f;
         make_fixture(&f);
         f.act.counts_per_motor_rev = motor_counts[variant];
         estimator_configure(&f.cfg, &f.act, 190.0f);
         const int32_t n = f.cfg.counts_per_rev[1];
-        assert_int_equal(f.cfg.quarter_counts[1], variant == 0 ? n / 4 : 0);
+        assert_int_equal(f.cfg.quarter_counts[1], variant < 2 ? n / 4 : 0);
+        assert_int_equal(f.cfg.steer_trig.counts_per_rev, variant == 0 ? n : 0);
         uint16_t counts[6] = {0, 0, 0, 0, 0, 0};
         const float pose[3] = {0, 0, 0}, phi[3] = {0.0f, 2.0f, -1.0f};
         struct estimator est;
@@ -137,7 +141,7 @@ static void steering_trig_from_counts_matches_double(void **state)
         }
         print_message("%d counts a turn: steering sin/cos max error %.3g\n", n, worst);
         /* The fallback reduces the rounded float angle: up to half its ulp near pi more. */
-        assert_true(worst < (variant == 0 ? 1.5e-7 : 4e-7));
+        assert_true(worst < (variant < 2 ? 1.5e-7 : 4e-7));
     }
 }
 
