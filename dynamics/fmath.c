@@ -9,6 +9,7 @@
  * (the default for GCC in -std=c11 mode, but say it anyway).
  */
 #include "fmath.h"
+#include "fmath_table.h"
 
 #include <stdint.h>
 
@@ -213,29 +214,34 @@ void fmath_sincos_quadrant3(const float r_rad[3], const uint32_t quadrant[3], fl
     }
 }
 
-/* The argument limit of fmath_sincosf_near(): |k| <= 11 quarter turns, so
- * k * FMATH_PIO2_1 is exact and so is x - k * FMATH_PIO2_1 (within 2^20 of
- * ulp(x) and below 1). */
+/* The argument limit of fmath_sincosf_near(): |j| <= 652 table steps, so
+ * j * FMATH_STEP_1 is exact (14 significant bits) and so is
+ * x - j * FMATH_STEP_1 (a multiple of ulp(x) >= 2^-30 below 2^-6). */
 #define FMATH_NEAR_MAX_RAD 16.0f
-/* pi/2 - FMATH_PIO2_1 as one float: the two-part split is within 2.7e-11 of pi/2. */
-#define FMATH_PIO2_2_3 (FMATH_PIO2_2 + FMATH_PIO2_3)
+/* The table's step pi/128 in two parts: FMATH_STEP_1 + FMATH_STEP_2 is pi/128
+ * within 4e-14. */
+#define FMATH_STEPS_PER_RAD 0x1.45f306p+5f /* 128/pi */
+#define FMATH_STEP_1        0x1.9218p-6f   /* pi/128 to 14 bits */
+#define FMATH_STEP_2        0x1.ed511p-20f /* pi/128 - FMATH_STEP_1 */
 
 void fmath_sincosf_near(float x_rad, float *sin_out, float *cos_out)
 {
     if (!(fmath_absf(x_rad) <= FMATH_NEAR_MAX_RAD) || x_rad == 0.0f) {
-        /* Beyond, +-Inf and NaN; and zero, whose sign the polynomial would lose. */
+        /* Beyond, +-Inf and NaN; and zero, whose sign the sum would lose. */
         fmath_sincosf(x_rad, sin_out, cos_out);
         return;
     }
-    const float biased = x_rad * FMATH_TWO_OVER_PI + FMATH_ROUND_MAGIC;
-    const float k = biased - FMATH_ROUND_MAGIC;
-    /* Rounded once, by the last subtraction (k * FMATH_PIO2_2_3 adds under 2.4e-10). */
-    const float r = (x_rad - k * FMATH_PIO2_1) - k * FMATH_PIO2_2_3;
-    const float r2 = r * r;
-    const float s = r + (r * r2) * (FMATH_SIN_S1 + r2 * (FMATH_SIN_S2 + r2 * FMATH_SIN_S3));
-    const float c =
-        1.0f - r2 * (0.5f - r2 * (FMATH_COS_C1 + r2 * (FMATH_COS_C2 + r2 * FMATH_COS_C3)));
-    quadrant_turn(bits_of(biased) & 3u, s, c, sin_out, cos_out);
+    /* x = j pi/128 + d, |d| <= pi/256: the table's sin and cos of j, turned by d. */
+    const float biased = x_rad * FMATH_STEPS_PER_RAD + FMATH_ROUND_MAGIC;
+    const float j = biased - FMATH_ROUND_MAGIC;
+    const float *t = fmath_trig_table[bits_of(biased) & (FMATH_TABLE_N - 1u)];
+    const float d = (x_rad - j * FMATH_STEP_1) - j * FMATH_STEP_2;
+    const float d2 = d * d;
+    /* sin d = d - d^3/6 within 2.4e-12, 1 - cos d = d^2/2 within 9.5e-10 (|d| <= 0.0123) */
+    const float sin_d = d - d * d2 * (1.0f / 6.0f);
+    const float one_minus_cos_d = 0.5f * d2;
+    *sin_out = t[0] + (t[1] * sin_d - t[0] * one_minus_cos_d);
+    *cos_out = t[1] - (t[0] * sin_d + t[1] * one_minus_cos_d);
 }
 
 float fmath_sinf(float x_rad)

@@ -1,7 +1,8 @@
 /* Freestanding float32 math for the control step.
  *
- * float32 only, no libm, no tables, no loops, no recursion, no allocation,
- * no state: every function is ISR-safe and reentrant. The same inputs give
+ * float32 only, no libm, no loops, no recursion, no allocation, no state
+ * (one constant table, fmath_table.h): every function is ISR-safe and
+ * reentrant. The same inputs give
  * bit-identical outputs on the Cortex-M4F and the x86-64 host provided
  * that fmath.c is built with -ffp-contract=off and -fno-math-errno and
  * without -ffast-math (it refuses to build with fast-math or without
@@ -120,11 +121,12 @@ void fmath_sincosf3(const float x_rad[3], float sin_out[3], float cos_out[3]);
 void fmath_sincos_quadrant3(const float r_rad[3], const uint32_t quadrant[3], float sin_out[3],
                             float cos_out[3]);
 
-/* fmath_sincosf() for the control step's angles, |x_rad| <= 16: one
- * rounding of the reduced argument instead of its compensation, about half
- * the instructions. Error within 1.2e-7 of the exact values (test_fmath
- * measures it); larger |x_rad|, +-Inf and NaN take fmath_sincosf(). Signed
- * zero kept. ISR-safe. */
+/* fmath_sincosf() for the control step's angles, |x_rad| <= 16: the nearest
+ * multiple j pi/128 from a table of 256 sines and cosines (fmath_table.h),
+ * turned by the remainder's series, about a third of the instructions.
+ * Error within 1.2e-7 of the exact values (test_fmath measures 6.1e-8);
+ * larger |x_rad|, +-Inf and NaN take fmath_sincosf(). Signed zero kept.
+ * ISR-safe. */
 void fmath_sincosf_near(float x_rad, float *sin_out, float *cos_out);
 
 /* (sin, cos) of some angle a given as @p sin_a, @p cos_a, turned to a + h:

@@ -19,6 +19,7 @@
 #include <cmocka.h>
 
 #include "fmath.h"
+#include "fmath_table.h"
 
 /* The bounds fmath.h documents. */
 #define SINCOS_MAX_ULP           1
@@ -668,6 +669,22 @@ static void test_sincosf3_gives_the_bits_of_sincosf(void **state)
 
 /* ---- small helpers ------------------------------------------------------ */
 
+/* The generated table (tests-host/tools/gen_trig_table.py): every entry the nearest float. */
+static void test_trig_table_entries_are_the_nearest_floats(void **state)
+{
+    (void)state;
+    for (int j = 0; j < FMATH_TABLE_N; j++) {
+        const double a = (double)j * PI / 128.0;
+        const double want[2] = {sin(a), cos(a)};
+        for (int k = 0; k < 2; k++) {
+            const float v = fmath_trig_table[j][k];
+            const double half_ulp =
+                0.5 * ((double)nextafterf(fabsf(v), INFINITY) - fabs((double)v));
+            assert_true(fabs((double)v - want[k]) <= half_ulp + 1e-300);
+        }
+    }
+}
+
 /* The control step's short-range sin/cos against double, and its hand-over above 16 rad. */
 static void test_sincosf_near_is_within_1_2e_7_up_to_16_rad(void **state)
 {
@@ -841,6 +858,7 @@ int main(void)
         cmocka_unit_test(test_hypotf_gives_inf_for_inf_even_with_nan),
         cmocka_unit_test(test_sincosf3_gives_the_bits_of_sincosf),
         cmocka_unit_test(test_sincos_quadrant3_is_within_1_2e_7_of_double),
+        cmocka_unit_test(test_trig_table_entries_are_the_nearest_floats),
         cmocka_unit_test(test_sincosf_near_is_within_1_2e_7_up_to_16_rad),
         cmocka_unit_test(test_turn_small_is_within_3e_7_of_double),
         cmocka_unit_test(test_absf_clears_only_the_sign_bit),
