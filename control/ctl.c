@@ -78,7 +78,12 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
     ctl->faults = 0u;
     monitor_init(&ctl->monitor, &config->monitor, counts, &ctl->est);
     ctl->fault_hold_timer_s = 0.0f;
+    ctl->limit_scale = 1.0f;
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        ctl->torque_nm[k] = 0.0f;
+    }
     for (int a = 0; a < 3; a++) {
+        ctl->force[a] = 0.0f;
         ctl->homing_start[a] = pose[a];
         ctl->velocity_target[a] = 0.0f;
         ctl->ref.pose[a] = pose[a];
@@ -558,7 +563,6 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
 
     const bool all_homed = homed(ctl);
     uint32_t status = all_homed ? CTL_STATUS_HOMED : 0u;
-    struct ctl_telemetry *tm = &outputs->telemetry;
     float t[3] = {0.0f, 0.0f, 0.0f};
     float tau[ACTUATOR_NPOWERED] = {0.0f, 0.0f, 0.0f, 0.0f};
     float scale = 1.0f;
@@ -599,16 +603,27 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     outputs->status = status;
     outputs->faults = ctl->faults;
     for (int a = 0; a < 3; a++) {
+        ctl->force[a] = t[a];
+    }
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        ctl->torque_nm[k] = tau[k];
+    }
+    ctl->limit_scale = scale;
+}
+
+void ctl_telemetry(const struct ctl *ctl, struct ctl_telemetry *tm)
+{
+    for (int a = 0; a < 3; a++) {
         tm->pose_est[a] = ctl->est.pose[a];
         tm->pose_des[a] = ctl->ref.pose[a];
         tm->nu_est[a] = ctl->est.nu[a];
         tm->phi_rad[a] = ctl->est.phi_rad[a];
-        tm->force[a] = t[a];
+        tm->force[a] = ctl->force[a];
     }
     tm->pose_des[2] = fmath_wrap_pi(ctl->ref.pose[2]);
     tm->residual_m_s = ctl->est.residual_m_s;
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
-        tm->torque_nm[k] = tau[k];
+        tm->torque_nm[k] = ctl->torque_nm[k];
     }
-    tm->limit_scale = scale;
+    tm->limit_scale = ctl->limit_scale;
 }

@@ -79,7 +79,11 @@ struct ctl_inputs {
     struct ctl_command command;
 };
 
-/** Telemetry the step wants logged. */
+/**
+ * Telemetry the step wants logged: gathered from the controller's state by
+ * ctl_telemetry() when somebody reports it (telemetry frames, HIL outputs,
+ * logs), not in every control step.
+ */
 struct ctl_telemetry {
     float pose_est[3];                  /**< odometry X, Y (m), beta (rad) */
     float pose_des[3];                  /**< reference X, Y (m), heading (rad, wrapped) */
@@ -93,12 +97,12 @@ struct ctl_telemetry {
 
 /** Everything the step writes. */
 struct ctl_outputs {
-    float duty[ACTUATOR_NPOWERED]; /**< signed duty, |duty| <= duty_max; sign = direction */
-    uint8_t mode;                  /**< enum ctl_mode */
-    uint8_t command_status;        /**< enum ctl_command_status of the last command */
-    uint32_t status;               /**< CTL_STATUS_* bits: this step's condition */
-    uint32_t faults;               /**< CTL_FAULT_* bits: what stopped the motors, latched */
-    struct ctl_telemetry telemetry;
+    float duty[ACTUATOR_NPOWERED];  /**< signed duty, |duty| <= duty_max; sign = direction */
+    uint8_t mode;                   /**< enum ctl_mode */
+    uint8_t command_status;         /**< enum ctl_command_status of the last command */
+    uint32_t status;                /**< CTL_STATUS_* bits: this step's condition */
+    uint32_t faults;                /**< CTL_FAULT_* bits: what stopped the motors, latched */
+    struct ctl_telemetry telemetry; /**< not written by ctl_step(): ctl_telemetry() fills it */
 };
 
 #define CTL_STATUS_HOMED     (1u << 0) /**< all three steering angles are absolute */
@@ -172,6 +176,10 @@ struct ctl {
     uint32_t faults; /**< CTL_FAULT_* latched */
     struct monitor monitor;
     float fault_hold_timer_s;
+    /* The last step's command, for ctl_telemetry(). */
+    float force[3];                     /**< operational force (N, N, N m) */
+    float torque_nm[ACTUATOR_NPOWERED]; /**< joint torques after limits */
+    float limit_scale;                  /**< 1 = unlimited */
 };
 
 /**
@@ -200,5 +208,12 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
  */
 void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
               struct ctl_outputs *outputs);
+
+/**
+ * The telemetry of the last ctl_step() (of ctl_init() before any). Whoever
+ * reports a step calls it after that step and before the next.
+ * Context: any, with the control step held off while it runs.
+ */
+void ctl_telemetry(const struct ctl *ctl, struct ctl_telemetry *tm);
 
 #endif /* OMNICASTER_CTL_H */

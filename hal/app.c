@@ -270,7 +270,9 @@ static void hil_output_take(const struct app *app, struct proto_hil_output *h)
     const struct ctl_inputs *in = &app->in;
     const struct ctl_command *c = &in->command;
     const struct ctl_outputs *out = &app->out;
-    const struct ctl_telemetry *t = &out->telemetry;
+    struct ctl_telemetry tm;
+    ctl_telemetry(&app->ctl, &tm); /* gathered here, not in the tick */
+    const struct ctl_telemetry *t = &tm;
     h->step = app->hil_output_step;
     h->command.seq = c->seq;
     h->command.kind = c->kind;
@@ -466,21 +468,23 @@ __attribute__((noinline)) static void send_telemetry(struct app *app)
     struct proto_telemetry t;
     const uint32_t saved = hal_lock_tick();
     const struct ctl_outputs *o = &app->out;
+    struct ctl_telemetry tm;
+    ctl_telemetry(&app->ctl, &tm); /* gathered here, not in the tick */
     t.tick = app->tick_count - 1u; /* the step that wrote out: telemetry runs after the first */
     t.mode = o->mode;
     t.command_status = o->command_status;
     t.ctl_status = o->status;
     t.ctl_faults = o->faults;
     t.app_faults = app->faults;
-    __builtin_memcpy(t.pose_est, o->telemetry.pose_est, sizeof(t.pose_est));
-    __builtin_memcpy(t.pose_des, o->telemetry.pose_des, sizeof(t.pose_des));
-    __builtin_memcpy(t.nu_est, o->telemetry.nu_est, sizeof(t.nu_est));
-    __builtin_memcpy(t.phi_rad, o->telemetry.phi_rad, sizeof(t.phi_rad));
+    __builtin_memcpy(t.pose_est, tm.pose_est, sizeof(t.pose_est));
+    __builtin_memcpy(t.pose_des, tm.pose_des, sizeof(t.pose_des));
+    __builtin_memcpy(t.nu_est, tm.nu_est, sizeof(t.nu_est));
+    __builtin_memcpy(t.phi_rad, tm.phi_rad, sizeof(t.phi_rad));
     for (unsigned k = 0; k < HAL_NMOTOR; k++) {
         t.duty[k] = app->motors_on ? o->duty[k] : 0.0f; /* as applied */
     }
-    t.residual_m_s = o->telemetry.residual_m_s;
-    t.limit_scale = o->telemetry.limit_scale;
+    t.residual_m_s = tm.residual_m_s;
+    t.limit_scale = tm.limit_scale;
     t.isr_cycles_last = app->cycles_last;
     t.isr_cycles_max = app->cycles_max;
     t.isr_cycles_mean = app->cycles_mean;

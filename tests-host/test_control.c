@@ -287,6 +287,7 @@ static void step_with(struct ctl *ctl, const struct ctl_command *cmd, struct ctl
     }
     in.command = *cmd;
     ctl_step(ctl, &in, 1e-3f, out);
+    ctl_telemetry(ctl, &out->telemetry);
 }
 
 /* A controller of the default robot at rest at the origin, with @p act. */

@@ -128,6 +128,7 @@ int replay_stream(FILE *f, const char *path, struct replay_result *r)
         }
         struct ctl_outputs host, logged;
         ctl_step(&ctl, &in, dt_s, &host);
+        ctl_telemetry(&ctl, &host.telemetry);
         hil_output_to_ctl(&st.output, &logged);
         const char *field = first_difference(&logged, &host);
         if (field != NULL) {

@@ -216,6 +216,7 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
         struct ctl_outputs out;
         if (options->remote_step == NULL) {
             ctl_step(&ctl, &in, dt, &out);
+            ctl_telemetry(&ctl, &out.telemetry);
         } else if (options->remote_step(options->remote_ctx, &in, dt, &out) != 0) {
             result->remote_failed = true;
             break;
