@@ -28,9 +28,11 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
     if (model->wheel_dynamics) {
         /* sum_i I_eta g_eta g_eta^T + I_theta g_theta g_theta^T + I_phi g_phi g_phi^T */
         const struct kin_grams *g = &geom->all;
+        /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
+        const bool steer_rotor = model->i_phi_kgm2 != 0.0f;
         for (int k = 0; k < SYM3_N; k++) {
-            i_uu[k] += model->i_eta_kgm2 * g->eta[k] + model->i_theta_kgm2 * g->theta[k] +
-                       model->i_phi_kgm2 * g->phi[k];
+            const float wheel = model->i_eta_kgm2 * g->eta[k] + model->i_theta_kgm2 * g->theta[k];
+            i_uu[k] += steer_rotor ? wheel + model->i_phi_kgm2 * g->phi[k] : wheel;
         }
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
             /*
@@ -54,13 +56,14 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
             const float m_rp = model->m_link_r_p_kgm2;
             const float q_eta_phi = theta_dot * (model->vp_eta_phi_kgm2 * phi_dot - m_rp * eta_dot);
             const float q_theta = eta_dot * (model->vp_theta_kgm2 * phi_dot + m_rp * eta_dot);
-            const float q_phi = model->vp_phi_kgm2 * theta_dot * phi_dot;
             const float *g_eta = geom->g_eta[i];
             const float *g_theta = geom->g_theta[i];
             for (int a = 0; a < 3; a++) {
                 h[a] += g_eta[a] * q_eta_phi + g_theta[a] * q_theta;
             }
-            h[2] += q_phi;
+            if (steer_rotor) {
+                h[2] += model->vp_phi_kgm2 * theta_dot * phi_dot; /* q_phi */
+            }
         }
     }
 }
