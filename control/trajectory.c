@@ -24,7 +24,7 @@ void trajectory_paper(struct trajectory_path *path, enum trajectory_kind kind, c
 
 void trajectory_prepare(struct trajectory_path *path)
 {
-    fmath_sincosf(path->start[2], &path->start_sin, &path->start_cos);
+    fmath_sincosf_near(path->start[2], &path->start_sin, &path->start_cos);
 }
 
 void trajectory_eval(const struct trajectory_path *path, float tau_s,
@@ -64,6 +64,18 @@ void trajectory_eval(const struct trajectory_path *path, float tau_s,
     point->accel[2] = s_ddot;
 }
 
+/* min, max and a clamp for values known not to be NaN (the generator's own state and
+ * range-checked targets): one compare each, unlike fmath_minf/maxf/clampf. */
+static inline float min_num(float a, float b)
+{
+    return a < b ? a : b;
+}
+
+static inline float clamp_num(float x, float lo, float hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
 void trajectory_velocity_step(struct trajectory_velocity *state, const float target[3],
                               const struct trajectory_limits *limits, float dt_s)
 {
@@ -71,28 +83,36 @@ void trajectory_velocity_step(struct trajectory_velocity *state, const float tar
         const float vmax = limits->vel_max[axis];
         const float amax = limits->accel_max[axis];
         const float jmax = limits->jerk_max[axis];
-        const float goal = fmath_clampf(target[axis], -vmax, vmax);
-        const float err = goal - state->vel[axis];
+        const float jerk_step = jmax * dt_s; /* the largest change of acceleration a step */
+        const float goal = clamp_num(target[axis], -vmax, vmax);
+        const float vel_before = state->vel[axis];
+        const float accel_before = state->accel[axis];
+        const float err = goal - vel_before;
+        if (err == 0.0f && accel_before == 0.0f) {
+            state->vel[axis] = goal; /* at the goal and still: what the steps below give */
+            continue;
+        }
         /*
          * The acceleration from which a jerk-limited ramp just reaches the
          * goal with zero acceleration: a^2 / (2 j) = |err|.
          */
-        float a_goal = fmath_sqrtf(2.0f * jmax * fmath_absf(err));
-        a_goal = fmath_minf(a_goal, amax);
+        const float err_mag = fmath_absf(err);
+        float a_goal = min_num(fmath_sqrtf(2.0f * jmax * err_mag), amax);
         if (err < 0.0f) {
             a_goal = -a_goal;
         }
-        const float da = fmath_clampf(a_goal - state->accel[axis], -jmax * dt_s, jmax * dt_s);
-        float accel = state->accel[axis] + da;
-        float vel = state->vel[axis] + accel * dt_s;
+        const float accel = accel_before + clamp_num(a_goal - accel_before, -jerk_step, jerk_step);
+        float vel = vel_before + accel * dt_s;
         /* Land on the goal instead of stepping over it. */
-        if ((err > 0.0f && vel > goal) || (err < 0.0f && vel < goal) ||
-            (fmath_absf(err) < jmax * dt_s * dt_s * dt_s && fmath_absf(accel) < jmax * dt_s)) {
+        float accel_out = accel;
+        /* Past the goal: vel - goal has the sign of err (one product, not four tests). */
+        if ((vel - goal) * err > 0.0f ||
+            (err_mag < jerk_step * dt_s * dt_s && fmath_absf(accel) < jerk_step)) {
             vel = goal;
-            accel = 0.0f;
+            accel_out = 0.0f;
         }
         state->vel[axis] = vel;
-        state->accel[axis] = accel;
+        state->accel[axis] = accel_out;
     }
 }
 

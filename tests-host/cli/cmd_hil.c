@@ -62,6 +62,26 @@ int cmd_hil(int argc, char **argv)
             if (!parse_seconds(v, 1.0f, 3600.0f, &opt.period_s)) {
                 return usage_error("--period takes 1 to 3600 s");
             }
+        } else if (strcmp(o, "--velocity") == 0) {
+            if (!cli_parse_list(v, opt.velocity, 3)) {
+                return usage_error("--velocity takes VX,VY,W (m/s, m/s, rad/s)");
+            }
+            opt.velocity_mode = true;
+            have_trajectory = true;
+        } else if (strcmp(o, "--initial-phi") == 0) {
+            float deg[3];
+            if (!cli_parse_list(v, deg, 3)) {
+                return usage_error("--initial-phi takes three angles in degrees, D1,D2,D3");
+            }
+            for (int k = 0; k < 3; k++) {
+                opt.initial_phi_rad[k] = (double)deg[k] * 0.017453292519943295;
+            }
+            opt.have_initial_phi = true;
+        } else if (strcmp(o, "--home") == 0) {
+            if (strcmp(v, "yes") != 0 && strcmp(v, "no") != 0) {
+                return usage_error("--home takes yes or no");
+            }
+            opt.home = strcmp(v, "yes") == 0;
         } else if (strcmp(o, "--stop-at") == 0) {
             if (!parse_seconds(v, 0.001f, 3600.0f, &opt.stop_at_s)) {
                 return usage_error("--stop-at takes seconds in (0, 3600]");
@@ -93,7 +113,7 @@ int cmd_hil(int argc, char **argv)
         return usage_error("give exactly one of --qemu and --device");
     }
     if (!have_trajectory || out_path == NULL) {
-        return usage_error("--trajectory and --out are needed");
+        return usage_error("--trajectory (or --velocity) and --out are needed");
     }
     FILE *log = fopen(out_path, "wb");
     if (log == NULL) {
