@@ -117,6 +117,7 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
         est->joint[k].est_lead_counts = 0.0f;
         est->joint[k].est_vel_counts_s = 0.0f;
         est->joint_rate_rad_s[k] = 0.0f;
+        est->delta_counts[k] = 0;
     }
     uint32_t quadrant[ROBOT_NCHAIN];
     float remainder_rad[ROBOT_NCHAIN];
@@ -207,6 +208,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         struct estimator_joint *j = &est->joint[k];
         const int32_t delta = counter_delta(counts[k], j->last_count);
         j->last_count = counts[k];
+        est->delta_counts[k] = delta;
         if (k % 2u == 1u) {
             /* Only the steering angles are read from the position (steer_angle()). */
             j->pos_counts = wrap_near(j->pos_counts + delta, config->counts_per_rev[k]);

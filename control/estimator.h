@@ -63,6 +63,8 @@ struct estimator {
     bool steer_homed[ROBOT_NCHAIN];
     float phi_rad[ROBOT_NCHAIN]; /**< absolute steering angles, [-pi, pi) */
     float joint_rate_rad_s[ACTUATOR_NJOINT];
+    /** this step's counter difference of each joint, wrap-safe (the monitor's too) */
+    int32_t delta_counts[ACTUATOR_NJOINT];
     float nu[3];                    /**< body velocity (m/s, m/s, rad/s) */
     float residual_m_s;             /**< least-squares residual, slip measure */
     float pose[3];                  /**< world X (m), Y (m), heading beta (rad, [-pi, pi)) */
