@@ -76,7 +76,7 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
     ctl->homing_time_s = 0.0f;
     ctl->homing_time_carry = 0.0f;
     ctl->faults = 0u;
-    monitor_init(&ctl->monitor, &config->monitor, counts, &ctl->est);
+    monitor_init(&ctl->monitor, &config->monitor, &ctl->est);
     ctl->fault_hold_timer_s = 0.0f;
     for (int a = 0; a < 3; a++) {
         ctl->homing_start[a] = pose[a];
@@ -540,8 +540,8 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     }
     estimator_update(&ctl->est, &cfg->est, &cfg->model, inputs->counts, inputs->index_flags,
                      inputs->index_counts, dt_s);
-    const uint32_t found = monitor_estimate(&ctl->monitor, &cfg->monitor, &ctl->est, inputs->counts,
-                                            inputs->flags, inputs->index_flags, dt_s);
+    const uint32_t found = monitor_estimate(&ctl->monitor, &cfg->monitor, &ctl->est, inputs->flags,
+                                            inputs->index_flags, dt_s);
     if (inputs->command.seq != ctl->last_seq) {
         ctl->last_seq = inputs->command.seq;
         ctl->command_status = (uint8_t)apply_command(ctl, &inputs->command);

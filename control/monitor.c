@@ -71,17 +71,16 @@ static void index_watch_unknown(struct monitor *m, struct monitor_index *x)
     x->watch_w_bam = m->side_w_bam + (m->side_pos_bam - m->side_neg_bam);
 }
 
-void monitor_init(struct monitor *m, const struct monitor_config *c,
-                  const uint16_t counts[ACTUATOR_NJOINT], const struct estimator *est)
+void monitor_init(struct monitor *m, const struct monitor_config *c, const struct estimator *est)
 {
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-        m->last_counts[k] = counts[k];
         m->last_delta[k] = 0;
         m->stuck_steps[k] = 0u;
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         m->stall_steps[k] = 0u;
     }
+    m->timers_running = false;
     m->limits.dt_s = 0.0f; /* made by the first step */
     m->residual_steps = 0u;
     m->saturation_steps = 0u;
@@ -124,6 +123,20 @@ static bool persists(uint32_t *steps, bool condition, uint32_t limit)
     return n >= limit;
 }
 
+/*
+ * The bits of @p x shifted left by one, the sign dropped: for every |x| that
+ * is not NaN in the order of |x| (NaN is above every other).
+ */
+static uint32_t abs_bits2(float x)
+{
+    union {
+        float f;
+        uint32_t u;
+    } b; /* C11 defines reading the other member (6.5.2.3, footnote 95) */
+    b.f = x;
+    return b.u << 1;
+}
+
 static void make_limits(struct monitor_limits *l, const struct monitor_config *c, float dt_s)
 {
     l->dt_s = dt_s;
@@ -132,6 +145,14 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
         l->jump_max_counts[k] = (int32_t)(c->max_delta_counts[k] * dt_s + c->delta_margin_counts);
         l->reversal_max_counts[k] =
             (int32_t)(c->max_accel_counts_s2[k] * dt_s * dt_s + c->delta_margin_counts);
+    }
+    /* Integer bounds (monitor_limits): a limit below zero, or NaN, makes a bound of
+     * zero, which no value is below. */
+    const float stuck_rate = c->stuck_rate_rad_s;
+    l->stuck_rate_bound = stuck_rate >= 0.0f ? abs_bits2(stuck_rate) + 1u : 0u;
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        const float level = c->stall_torque_nm[k];
+        l->stall_torque_bound[k] = level >= 0.0f ? abs_bits2(level) : 0u;
     }
     l->stuck_steps = steps_of(c->stuck_time_s, dt_s);
     l->stall_steps = steps_of(c->stall_time_s, dt_s);
@@ -197,8 +218,8 @@ static uint32_t index_side_event(struct monitor *m, const struct monitor_config 
 }
 
 uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
-                          const struct estimator *est, const uint16_t counts[ACTUATOR_NJOINT],
-                          uint8_t flags, uint8_t index_flags, float dt_s)
+                          const struct estimator *est, uint8_t flags, uint8_t index_flags,
+                          float dt_s)
 {
     struct monitor_limits *l = &m->limits;
     if (dt_s != l->dt_s) {
@@ -207,16 +228,16 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     /* Each limit minus what it bounds, or-ed: negative once any value is over its limit. */
     int32_t margin = 0;
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-        /* Wrap-safe: the 16-bit difference is the motion (far below 32768 a step). */
-        const int32_t delta = (int32_t)(int16_t)(uint16_t)(counts[k] - m->last_counts[k]);
+        /* The estimator's wrap-safe difference of this step's 16-bit counter reading. */
+        const int32_t delta = est->delta_counts[k];
         const int32_t last = m->last_delta[k];
-        m->last_counts[k] = counts[k];
         m->last_delta[k] = delta;
         margin |= (l->jump_max_counts[k] - delta) | (l->jump_max_counts[k] + delta);
-        /* A reversal faster than any motor can brake is a sign flip, not motion (the
-         * product of two steps below 2^15 each fits). A sudden stop is not tested
-         * here: a frozen counter is the stuck check's, a jammed joint the stall check's. */
-        if (delta * last < 0) {
+        /* A reversal faster than any motor can brake is a sign flip, not motion: both
+         * steps non-zero with different signs, tested in that order since signs that
+         * differ are rare. A sudden stop is not tested here: a frozen counter is the
+         * stuck check's, a jammed joint the stall check's. */
+        if ((delta ^ last) < 0 && delta != 0 && last != 0) {
             const int32_t change = delta - last;
             margin |= l->reversal_max_counts[k] - (change < 0 ? -change : change);
         }
@@ -252,17 +273,68 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
                  l->residual_steps)) {
         faults |= MONITOR_FAULT_RESIDUAL;
     }
-    if (!est->valid) {
-        faults |= MONITOR_FAULT_NAN; /* the fit failed: a non-finite input or state */
-    }
-    /* A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN). */
-    float sum = est->nu[0] + est->pose[0] + est->phi_rad[0];
-    for (unsigned a = 1; a < 3; a++) {
-        sum += est->nu[a] + est->pose[a] + est->phi_rad[a];
-    }
-    if (!fmath_isfinitef(sum)) {
+    /*
+     * The fit checks its result: a non-finite input or state leaves valid false
+     * (and nu zero), and a non-finite displacement leaves the pose as it was.
+     * The steering angles are whole counts times a constant: always finite.
+     * The pose is kept state (its start, its sums): a NaN or an infinity in it
+     * makes the sum non-finite (inf - inf is NaN).
+     */
+    if (!est->valid || !fmath_isfinitef(est->pose[0] + est->pose[1] + est->pose[2])) {
         faults |= MONITOR_FAULT_NAN;
     }
+    return faults;
+}
+
+/*
+ * Whether no stuck or stall condition can hold: every counter that stood
+ * still has a fit rate at most the stuck rate, and every |torque| is below
+ * its stall level (a NaN is neither: joint_checks() decides).
+ */
+static bool joints_quiet(const struct monitor_limits *l, const struct estimator *est,
+                         const float torque_nm[ACTUATOR_NPOWERED])
+{
+    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+        const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
+        if (abs_bits2(fit_rad_s) >= l->stuck_rate_bound && est->delta_counts[k] == 0) {
+            return false;
+        }
+    }
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        if (abs_bits2(torque_nm[k]) >= l->stall_torque_bound[k]) {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* The stuck and stall timers of one step with the motors on and every steering homed. */
+static uint32_t joint_checks(struct monitor *m, const struct monitor_config *c,
+                             const struct estimator *est, const float torque_nm[ACTUATOR_NPOWERED])
+{
+    const struct monitor_limits *l = &m->limits;
+    uint32_t faults = 0u;
+    uint32_t running = 0u;
+    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+        /* Still counter while the fit of all six says this joint turns: the wheel
+         * (theta_dot) or the steering (phi_dot) rate of its chain. */
+        const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
+        const bool frozen =
+            est->delta_counts[k] == 0 && fmath_absf(fit_rad_s) > c->stuck_rate_rad_s;
+        if (persists(&m->stuck_steps[k], frozen, l->stuck_steps)) {
+            faults |= MONITOR_FAULT_STUCK;
+        }
+        running |= m->stuck_steps[k];
+    }
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        const bool stalled = fmath_absf(torque_nm[k]) >= c->stall_torque_nm[k] &&
+                             fmath_absf(est->joint_rate_rad_s[k]) < c->stall_rate_rad_s;
+        if (persists(&m->stall_steps[k], stalled, l->stall_steps)) {
+            faults |= MONITOR_FAULT_STALL;
+        }
+        running |= m->stall_steps[k];
+    }
+    m->timers_running = running != 0u;
     return faults;
 }
 
@@ -280,29 +352,21 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
         faults |= MONITOR_FAULT_SATURATION;
     }
     if (!motors_on || !m->all_homed) {
-        for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-            m->stuck_steps[k] = 0u;
-        }
-        for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
-            m->stall_steps[k] = 0u;
+        if (m->timers_running) {
+            for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
+                m->stuck_steps[k] = 0u;
+            }
+            for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+                m->stall_steps[k] = 0u;
+            }
+            m->timers_running = false;
         }
         return faults;
     }
-    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-        /* Still counter while the fit of all six says this joint turns: the wheel
-         * (theta_dot) or the steering (phi_dot) rate of its chain. */
-        const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
-        const bool frozen = m->last_delta[k] == 0 && fmath_absf(fit_rad_s) > c->stuck_rate_rad_s;
-        if (persists(&m->stuck_steps[k], frozen, l->stuck_steps)) {
-            faults |= MONITOR_FAULT_STUCK;
-        }
-    }
-    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
-        const bool stalled = fmath_absf(torque_nm[k]) >= c->stall_torque_nm[k] &&
-                             fmath_absf(est->joint_rate_rad_s[k]) < c->stall_rate_rad_s;
-        if (persists(&m->stall_steps[k], stalled, l->stall_steps)) {
-            faults |= MONITOR_FAULT_STALL;
-        }
+    /* With no timer running, a step in which every counter moved and every torque is
+     * below its stall level can start none: nothing to do (most steps). */
+    if (m->timers_running || !joints_quiet(l, est, torque_nm)) {
+        faults |= joint_checks(m, c, est, torque_nm);
     }
     return faults;
 }

@@ -63,7 +63,7 @@ struct monitor_config {
     float link_timeout_s;      /**< after the first heartbeat */
 };
 
-/** The limits in the units a step works in: whole counts and whole periods. */
+/** The limits in the units a step works in, made when the period changes. */
 struct monitor_limits {
     float dt_s; /**< the period they were made for (0: not yet made) */
     int32_t jump_max_counts[ACTUATOR_NJOINT];
@@ -74,6 +74,14 @@ struct monitor_limits {
     uint32_t residual_steps;
     uint32_t saturation_steps;
     uint32_t link_steps;
+    /*
+     * Bounds of the integer pre-test of the stuck and stall checks, on a float's
+     * bits shifted left by one (its magnitude's order): |fit rate| <= stuck rate
+     * where below stuck_rate_bound, |torque| < stall level where below its
+     * stall_torque_bound; a NaN is below neither.
+     */
+    uint32_t stuck_rate_bound;
+    uint32_t stall_torque_bound[ACTUATOR_NPOWERED];
 };
 
 /*
@@ -93,14 +101,14 @@ struct monitor_index {
 
 struct monitor {
     struct monitor_limits limits;
-    uint16_t last_counts[ACTUATOR_NJOINT];
-    int32_t last_delta[ACTUATOR_NJOINT];
+    int32_t last_delta[ACTUATOR_NJOINT]; /**< the estimator's delta_counts of the last step */
     /* Persistence timers: periods in a row with the condition (saturate at the limit). */
     uint32_t stuck_steps[ACTUATOR_NJOINT];
     uint32_t stall_steps[ACTUATOR_NPOWERED];
     uint32_t residual_steps;
     uint32_t saturation_steps;
     uint32_t link_steps;
+    bool timers_running; /**< a stuck_steps or stall_steps is not zero */
     bool link_armed;
     bool all_homed; /**< every steering angle known (changes only at an index pulse) */
     /* A side's window, from the index angle: (+band, +1 rad) or (-1 rad, -band). */
@@ -115,29 +123,28 @@ void monitor_config_default(struct monitor_config *config, const struct actuator
                             const struct estimator_config *est);
 
 /**
- * Start from the first counter reading @p counts and the estimator @p est
- * just initialised (its steering offsets and homed flags), with the
+ * Start from the estimator @p est just initialised (its steering offsets
+ * and homed flags; no motion before its first step), with the
  * configuration @p c the steps will be given (index angles and band).
  * Context: init.
  */
-void monitor_init(struct monitor *m, const struct monitor_config *c,
-                  const uint16_t counts[ACTUATOR_NJOINT], const struct estimator *est);
+void monitor_init(struct monitor *m, const struct monitor_config *c, const struct estimator *est);
 
 /**
  * Everything before the control law, called after estimator_update(): the
- * raw counts (glitches), the input flags (e-stop, link), index consistency,
- * the residual and a non-finite estimate. For the index check the monitor
+ * counts (glitches, from the estimator's delta_counts of this step), the
+ * input flags (e-stop, link), index consistency, the residual and a
+ * non-finite estimate. For the index check the monitor
  * keeps each steering offset and homed flag as of the chain's last index
  * pulse (the estimator changes them there only) and compares at the next.
- * @param counts      the raw counters the estimator was given this step
  * @param flags       MONITOR_INPUT_* of this step
  * @param index_flags bit k: joint k's index fired (as given to the estimator)
  * @param dt_s        control period, 1e-4..2e-3 s
  * @return MONITOR_FAULT_* found. Context: the control step.
  */
 uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
-                          const struct estimator *est, const uint16_t counts[ACTUATOR_NJOINT],
-                          uint8_t flags, uint8_t index_flags, float dt_s);
+                          const struct estimator *est, uint8_t flags, uint8_t index_flags,
+                          float dt_s);
 
 /**
  * The step's outputs: non-finite values, persistent saturation, and, while

@@ -31,20 +31,32 @@ static void make(struct fixture *f)
     monitor_config_default(&f->cfg, &f->act, &f->est_cfg);
     for (int k = 0; k < 6; k++) {
         f->counts[k] = (uint16_t)(1000u * (unsigned)k);
+        f->est.joint[k].last_count = f->counts[k];
     }
     f->est.valid = true;
     for (int i = 0; i < 3; i++) {
         f->est.steer_homed[i] = true;
     }
-    monitor_init(&f->m, &f->cfg, f->counts, &f->est);
+    monitor_init(&f->m, &f->cfg, &f->est);
     /* The 1 ms limits, as a step's monitor_estimate() makes them before monitor_outputs(). */
-    (void)monitor_estimate(&f->m, &f->cfg, &f->est, f->counts, 0, 0, 1e-3f);
+    (void)monitor_estimate(&f->m, &f->cfg, &f->est, 0, 0, 1e-3f);
+}
+
+/* The estimator's count differences of this step (estimator_update()), from f->counts. */
+static void take_counts(struct fixture *f)
+{
+    for (int k = 0; k < 6; k++) {
+        f->est.delta_counts[k] =
+            (int32_t)(int16_t)(uint16_t)(f->counts[k] - f->est.joint[k].last_count);
+        f->est.joint[k].last_count = f->counts[k];
+    }
 }
 
 /* One 1 ms step of the checks before the control law, with @p flags and @p index_flags. */
 static uint32_t estimate(struct fixture *f, uint8_t flags, uint8_t index_flags)
 {
-    return monitor_estimate(&f->m, &f->cfg, &f->est, f->counts, flags, index_flags, 1e-3f);
+    take_counts(f);
+    return monitor_estimate(&f->m, &f->cfg, &f->est, flags, index_flags, 1e-3f);
 }
 
 /* One 1 ms step with every joint moving @p per_step counts. */
@@ -139,7 +151,7 @@ static void the_times_are_whole_periods_at_every_rate(void **state)
     const uint32_t stuck[3] = {200u, 40u, 10u};            /* 20 ms */
     const uint32_t saturation[3] = {20000u, 4000u, 1000u}; /* 2 s */
     for (int r = 0; r < 3; r++) {
-        (void)monitor_estimate(&f.m, &f.cfg, &f.est, f.counts, 0, 0, dt_s[r]);
+        (void)monitor_estimate(&f.m, &f.cfg, &f.est, 0, 0, dt_s[r]);
         assert_int_equal(f.m.limits.stuck_steps, stuck[r]);
         assert_int_equal(f.m.limits.saturation_steps, saturation[r]);
     }
@@ -151,7 +163,7 @@ static void make_index_at(struct fixture *f, float index_rad)
     make(f);
     f->cfg.index_rad[0] = index_rad;
     f->est.phi_rad[0] = index_rad;
-    monitor_init(&f->m, &f->cfg, f->counts, &f->est);
+    monitor_init(&f->m, &f->cfg, &f->est);
 }
 
 static void estop_input_is_a_fault_at_once(void **state)
@@ -201,7 +213,7 @@ static void a_still_counter_the_fit_says_turns_is_stuck_after_its_time(void **st
     }
     /* Nor before every steering angle is known. */
     f.est.steer_homed[1] = false;
-    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    monitor_init(&f.m, &f.cfg, &f.est);
     for (int i = 0; i < 100; i++) {
         (void)estimate(&f, 0, 0);
         assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
@@ -230,6 +242,93 @@ static void hard_torque_without_motion_is_a_stall(void **state)
     }
 }
 
+/* A step in which joints 1 to 5 move 60 counts and joint 0 @p joint0 counts. */
+static uint32_t estimate_moving(struct fixture *f, unsigned joint0)
+{
+    f->counts[0] = (uint16_t)(f->counts[0] + joint0);
+    for (int k = 1; k < 6; k++) {
+        f->counts[k] = (uint16_t)(f->counts[k] + 60u);
+    }
+    return estimate(f, 0, 0);
+}
+
+static void a_stuck_or_stall_timer_starts_again_after_its_condition_breaks(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const float fit[6] = {5.0f, 0, 5.0f, 0, 5.0f, 0};
+    const float tau[4] = {0, 0, 0, 0};
+    /* Joint 0 still for 15 steps, one step of motion, then still again: 20 more. */
+    for (int i = 0; i < 15; i++) {
+        (void)estimate_moving(&f, 0u);
+        assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
+    }
+    (void)estimate_moving(&f, 5u);
+    assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
+    int detect = -1;
+    for (int i = 1; i <= 100 && detect < 0; i++) {
+        (void)estimate_moving(&f, 0u);
+        if ((outputs(&f, fit, tau, 0.0f) & MONITOR_FAULT_STUCK) != 0u) {
+            detect = i;
+        }
+    }
+    assert_int_equal(detect, 20);
+    /* The motors off for one step clears it too. */
+    make(&f);
+    for (int i = 0; i < 15; i++) {
+        (void)estimate_moving(&f, 0u);
+        assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
+    }
+    (void)estimate_moving(&f, 0u);
+    assert_int_equal(outputs(&f, NULL, tau, 0.0f), 0);
+    for (int i = 1; i < 20; i++) {
+        (void)estimate_moving(&f, 0u);
+        assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
+    }
+    (void)estimate_moving(&f, 0u);
+    assert_true((outputs(&f, fit, tau, 0.0f) & MONITOR_FAULT_STUCK) != 0u);
+    /* A stall: 50 steps at the level, one below it, then 100 to the fault. */
+    make(&f);
+    const float still[6] = {0, 0, 0, 0, 0, 0};
+    float hard[4] = {0, 0, 0, f.cfg.stall_torque_nm[3]}; /* at the level: counts */
+    for (int i = 0; i < 50; i++) {
+        assert_int_equal(outputs(&f, still, hard, 0.0f), 0);
+    }
+    float below[4] = {0, 0, 0, -nextafterf(f.cfg.stall_torque_nm[3], 0.0f)};
+    assert_int_equal(outputs(&f, still, below, 0.0f), 0);
+    detect = -1;
+    for (int i = 1; i <= 300 && detect < 0; i++) {
+        if ((outputs(&f, still, hard, 0.0f) & MONITOR_FAULT_STALL) != 0u) {
+            detect = i;
+        }
+    }
+    assert_int_equal(detect, 100);
+}
+
+static void a_still_counter_at_the_stuck_rate_or_a_nan_torque_is_no_fault(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    /* The fit exactly at the stuck rate is not faster than it; a NaN rate never is. */
+    const float at_rate[6] = {f.cfg.stuck_rate_rad_s, -f.cfg.stuck_rate_rad_s, NAN, 0, 0, 0};
+    const float nan_tau[4] = {NAN, 0, 0, 0};
+    for (int i = 0; i < 100; i++) {
+        (void)estimate(&f, 0, 0);
+        assert_int_equal(outputs(&f, at_rate, nan_tau, 0.0f), 0);
+    }
+    assert_false(f.m.timers_running);
+    /* Just above the rate: stuck. */
+    const float above[6] = {nextafterf(f.cfg.stuck_rate_rad_s, 1.0f), 0, 0, 0, 0, 0};
+    uint32_t found = 0u;
+    for (int i = 0; i < 20; i++) {
+        (void)estimate(&f, 0, 0);
+        found = outputs(&f, above, nan_tau, 0.0f);
+    }
+    assert_true((found & MONITOR_FAULT_STUCK) != 0u);
+}
+
 static void nan_anywhere_is_a_fault(void **state)
 {
     (void)state;
@@ -238,9 +337,10 @@ static void nan_anywhere_is_a_fault(void **state)
     const float tau[4] = {0, 0, 0, 0};
     assert_true((outputs(&f, NULL, tau, NAN) & MONITOR_FAULT_NAN) != 0u);
     assert_true((outputs(&f, NULL, tau, INFINITY) & MONITOR_FAULT_NAN) != 0u);
-    f.est.nu[1] = NAN;
+    /* A non-finite fit is the estimator's valid flag (nu stays finite: zero). */
+    f.est.pose[0] = NAN;
     assert_true((estimate(&f, 0, 0) & MONITOR_FAULT_NAN) != 0u);
-    f.est.nu[1] = 0.0f;
+    f.est.pose[0] = 0.0f;
     f.est.pose[2] = -INFINITY;
     assert_true((estimate(&f, 0, 0) & MONITOR_FAULT_NAN) != 0u);
     f.est.pose[2] = 0.0f;
@@ -264,7 +364,7 @@ static void residual_must_persist_and_counts_only_when_homed(void **state)
     make(&f);
     f.est.residual_m_s = 0.2f;
     f.est.steer_homed[2] = false;
-    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    monitor_init(&f.m, &f.cfg, &f.est);
     for (int i = 0; i < 100; i++) {
         assert_int_equal(estimate(&f, 0, 0), 0);
     }
@@ -308,7 +408,7 @@ static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
     make(&f);
     const int32_t off[3] = {100, 100, 100};
     memcpy(f.est.steer_offset_counts, off, sizeof(off));
-    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    monitor_init(&f.m, &f.cfg, &f.est);
     /* The index where the count puts it (offset unchanged): fine. */
     assert_int_equal(estimate(&f, 0, 1u << 1), 0);
     /* Ten degrees off: a slipped count. */
@@ -317,13 +417,13 @@ static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
     /* Two degrees is within the tolerance, also across the wrap of the offset. */
     make(&f);
     f.est.steer_offset_counts[1] = 5;
-    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    monitor_init(&f.m, &f.cfg, &f.est);
     f.est.steer_offset_counts[1] = f.est_cfg.counts_per_rev[3] - 5;
     assert_int_equal(estimate(&f, 0, 1u << 3), 0);
     /* The first pulse homes: no offset to compare with. */
     make(&f);
     f.est.steer_homed[2] = false;
-    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    monitor_init(&f.m, &f.cfg, &f.est);
     f.est.steer_homed[2] = true;
     f.est.steer_offset_counts[2] = 12345;
     assert_int_equal(estimate(&f, 0, 1u << 5), 0);
@@ -345,7 +445,7 @@ static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
     /* Not homed: no side, no passes. */
     make(&f);
     f.est.steer_homed[0] = false;
-    monitor_init(&f.m, &f.cfg, f.counts, &f.est);
+    monitor_init(&f.m, &f.cfg, &f.est);
     assert_int_equal(passes_until_index_fault(&f, 0.0f), -1);
 }
 
@@ -403,6 +503,8 @@ int main(void)
         cmocka_unit_test(estop_input_is_a_fault_at_once),
         cmocka_unit_test(a_still_counter_the_fit_says_turns_is_stuck_after_its_time),
         cmocka_unit_test(hard_torque_without_motion_is_a_stall),
+        cmocka_unit_test(a_stuck_or_stall_timer_starts_again_after_its_condition_breaks),
+        cmocka_unit_test(a_still_counter_at_the_stuck_rate_or_a_nan_torque_is_no_fault),
         cmocka_unit_test(nan_anywhere_is_a_fault),
         cmocka_unit_test(residual_must_persist_and_counts_only_when_homed),
         cmocka_unit_test(an_index_off_its_angle_or_missing_twice_is_a_fault),
