@@ -501,6 +501,8 @@ static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUAT
     const float duty_max = mot->duty_max;
     float tau[ACTUATOR_NPOWERED], gain[ACTUATOR_NPOWERED], offset[ACTUATOR_NPOWERED];
     float scale = 1.0f;
+    /* Unrolled: the four motors' values then stay in registers (about 60 instructions). */
+#pragma GCC unroll 4
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         const float omega = rate[k];
         /* The motor also overcomes its own gear's friction. */
