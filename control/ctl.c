@@ -617,7 +617,7 @@ void ctl_telemetry(const struct ctl *ctl, struct ctl_telemetry *tm)
         tm->pose_est[a] = ctl->est.pose[a];
         tm->pose_des[a] = ctl->ref.pose[a];
         tm->nu_est[a] = ctl->est.nu[a];
-        tm->phi_rad[a] = ctl->est.phi_rad[a];
+        tm->phi_rad[a] = estimator_phi_rad(&ctl->est, &ctl->config->est, (unsigned)a);
         tm->force[a] = ctl->force[a];
     }
     tm->pose_des[2] = fmath_wrap_pi(ctl->ref.pose[2]);

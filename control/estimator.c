@@ -97,37 +97,44 @@ void estimator_configure(struct estimator_config *config, const struct actuator_
     build_trig_table(&config->steer_trig, config);
 }
 
-/*
- * Steering angle of chain @p i from its count and offset, in [-pi, pi), and
- * the count @p count_out it comes from, in [0, counts_per_rev).
- */
-static float steer_angle(const struct estimator *est, const struct estimator_config *config,
-                         unsigned i, int32_t *count_out)
+/* The count of chain @p i's steering angle from its count and offset, in [0, counts_per_rev). */
+static int32_t steer_count_of(const struct estimator *est, const struct estimator_config *config,
+                              unsigned i)
 {
     const unsigned k = 2u * i + 1u;
     const int32_t n = config->counts_per_rev[k];
     /* Both terms lie in [0, n). */
-    int32_t c = est->joint[k].pos_counts + est->steer_offset_counts[i];
-    c = c >= n ? c - n : c;
-    *count_out = c;
+    const int32_t c = est->joint[k].pos_counts + est->steer_offset_counts[i];
+    return c >= n ? c - n : c;
+}
+
+float estimator_count_angle_rad(int32_t count, float rad_per_count)
+{
     /*
      * A count c means the angle lies in [c, c + 1) counts: its centre is the
      * unbiased estimate (the interval's start would bias every caster's
      * rolling direction by half a count, a drift of 3e-5 of the distance).
      */
-    const float a = ((float)c + 0.5f) * config->rad_per_count[k];
+    const float a = ((float)count + 0.5f) * rad_per_count;
     return a >= PI_F ? a - TWO_PI_F : a;
 }
 
+float estimator_phi_rad(const struct estimator *est, const struct estimator_config *config,
+                        unsigned i)
+{
+    return estimator_count_angle_rad(est->steer_count[i], config->rad_per_count[2u * i + 1u]);
+}
+
 /*
- * The sines and cosines of the steering angles at @p count (steer_angle()):
+ * The sines and cosines of the steering angles of @p est (its steer_count):
  * from the table; without one, the nearest whole quarter turn in integers and
  * the polynomials; without a whole number of counts a quarter turn, the
- * float angles through fmath_sincosf().
+ * float angles (estimator_phi_rad()) through fmath_sincosf().
  */
 static void steer_trig(struct kin_trig *trig, const struct estimator_config *config,
-                       const int32_t count[ROBOT_NCHAIN], const float phi_rad[ROBOT_NCHAIN])
+                       const struct estimator *est)
 {
+    const int32_t *count = est->steer_count;
     const struct estimator_trig_table *t = &config->steer_trig;
     if (t->counts_per_rev != 0) {
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
@@ -144,6 +151,10 @@ static void steer_trig(struct kin_trig *trig, const struct estimator_config *con
         const unsigned k = 2u * i + 1u;
         const int32_t quarter = config->quarter_counts[k];
         if (quarter == 0) {
+            float phi_rad[ROBOT_NCHAIN];
+            for (unsigned j = 0; j < ROBOT_NCHAIN; j++) {
+                phi_rad[j] = estimator_phi_rad(est, config, j);
+            }
             kin_trig_from_phi(trig, phi_rad);
             return;
         }
@@ -167,7 +178,6 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
         est->joint_rate_rad_s[k] = 0.0f;
         est->delta_counts[k] = 0;
     }
-    int32_t steer_count[ROBOT_NCHAIN];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         const unsigned k = 2u * i + 1u;
         if (known_phi_rad != NULL) {
@@ -180,9 +190,9 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
             est->steer_offset_counts[i] = 0;
             est->steer_homed[i] = false;
         }
-        est->phi_rad[i] = steer_angle(est, config, i, &steer_count[i]);
+        est->steer_count[i] = steer_count_of(est, config, i);
     }
-    steer_trig(&est->trig, config, steer_count, est->phi_rad);
+    steer_trig(&est->trig, config, est);
     est->gains_dt_s = 0.0f;
     for (int a = 0; a < 3; a++) {
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
@@ -235,7 +245,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         j->last_count = counts[k];
         est->delta_counts[k] = delta;
         if (k % 2u == 1u) {
-            /* Only the steering angles are read from the position (steer_angle()). */
+            /* Only the steering angles are read from the position (steer_count_of()). */
             j->pos_counts = wrap_near(j->pos_counts + delta, config->counts_per_rev[k]);
         }
         const float delta_f = (float)delta;
@@ -251,15 +261,19 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         j->est_vel_counts_s -= k_vel * lead;
         est->joint_rate_rad_s[k] = j->est_vel_counts_s * config->rad_per_count[k];
     }
-    int32_t steer_count[ROBOT_NCHAIN];
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        const unsigned k = 2u * i + 1u;
-        if ((index_flags & (1u << k)) != 0u) {
-            home_on_index(est, config, i, counts[k], index_counts[k]);
+    /* Bits 1, 3, 5: the steering joints' index pulses (rare: one a turn). */
+    if ((index_flags & 0x2au) != 0u) {
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            const unsigned k = 2u * i + 1u;
+            if ((index_flags & (1u << k)) != 0u) {
+                home_on_index(est, config, i, counts[k], index_counts[k]);
+            }
         }
-        est->phi_rad[i] = steer_angle(est, config, i, &steer_count[i]);
     }
-    steer_trig(&est->trig, config, steer_count, est->phi_rad);
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        est->steer_count[i] = steer_count_of(est, config, i);
+    }
+    steer_trig(&est->trig, config, est);
     kin_geometry_build(model, &est->trig, &est->geom);
 
     struct kin_ls ls;

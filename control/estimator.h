@@ -80,7 +80,9 @@ struct estimator {
     struct estimator_joint joint[ACTUATOR_NJOINT];
     int32_t steer_offset_counts[ROBOT_NCHAIN]; /**< added to pos_counts to give phi */
     bool steer_homed[ROBOT_NCHAIN];
-    float phi_rad[ROBOT_NCHAIN]; /**< absolute steering angles, [-pi, pi) */
+    /** absolute steering angles as counts, [0, counts_per_rev): pos_counts plus
+     * the offset (estimator_phi_rad() gives the angle) */
+    int32_t steer_count[ROBOT_NCHAIN];
     float joint_rate_rad_s[ACTUATOR_NJOINT];
     /** this step's counter difference of each joint, wrap-safe (the monitor's too) */
     int32_t delta_counts[ACTUATOR_NJOINT];
@@ -89,8 +91,8 @@ struct estimator {
     float pose[3];                  /**< world X (m), Y (m), heading beta (rad, [-pi, pi)) */
     float pose_carry[3];            /**< Kahan compensation of the pose sums (fmath_accumulate) */
     float sin_heading, cos_heading; /**< of pose[2] */
-    struct kin_trig trig;           /**< of phi_rad, for the rest of the step */
-    struct kin_geometry geom;       /**< of phi_rad (set by estimator_update()) */
+    struct kin_trig trig;           /**< of the steering angles, for the rest of the step */
+    struct kin_geometry geom;       /**< of the steering angles (set by estimator_update()) */
     float chain_rates[ROBOT_NCHAIN][3]; /**< joint rates of nu (kin_geometry_rates()) */
     bool valid;                         /**< false when the fit failed (non-finite) */
     float gains_dt_s;   /**< the period the observer gains below are for (0: none yet) */
@@ -127,5 +129,20 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
                       const struct robot_model *model, const uint16_t counts[ACTUATOR_NJOINT],
                       uint8_t index_flags, const uint16_t index_counts[ACTUATOR_NJOINT],
                       float dt_s);
+
+/**
+ * The steering angle of the count @p count, [0, counts_per_rev), of a joint
+ * with @p rad_per_count: the centre of the count's interval, in [-pi, pi).
+ * Context: any.
+ */
+float estimator_count_angle_rad(int32_t count, float rad_per_count);
+
+/**
+ * The absolute steering angle of chain @p i (0..2), rad in [-pi, pi), from
+ * its count steer_count[i] (estimator_count_angle_rad()). The step itself
+ * works on the counts; this is for reports. Context: any.
+ */
+float estimator_phi_rad(const struct estimator *est, const struct estimator_config *config,
+                        unsigned i);
 
 #endif /* OMNICASTER_ESTIMATOR_H */

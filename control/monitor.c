@@ -39,6 +39,7 @@ void monitor_config_default(struct monitor_config *config, const struct actuator
     config->index_band_rad = 0.07f;
     for (unsigned i = 0; i < 3; i++) {
         config->steer_counts_per_rev[i] = (float)est->counts_per_rev[2u * i + 1u];
+        config->steer_rad_per_count[i] = est->rad_per_count[2u * i + 1u];
         config->index_rad[i] = est->steer_index_rad[i];
     }
     config->index_missing_max = 2u;
@@ -63,12 +64,70 @@ static uint32_t steps_of(float time_s, float dt_s)
     return n > 0u ? n : 1u;
 }
 
+/* Binary angle of the steering count @p c (monitor.h). */
+static uint32_t bam_of_count(int32_t c, float rad_per_count)
+{
+    return bam_of(estimator_count_angle_rad(c, rad_per_count));
+}
+
+/*
+ * The first count c in [0, n) whose binary angle, from that of count 0, is
+ * at least @p from (n if none): they grow with c through the turn (monitor.h).
+ */
+static int32_t first_count_from(uint32_t from, uint32_t bam0, int32_t n, float rad_per_count)
+{
+    int32_t lo = 0;
+    int32_t hi = n;
+    while (lo < hi) {
+        const int32_t mid = lo + (hi - lo) / 2;
+        if (bam_of_count(mid, rad_per_count) - bam0 >= from) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    return lo;
+}
+
+/*
+ * The counts of a joint of @p n counts a turn whose binary angle b has
+ * b - start_bam < width_bam: from where the angles reach start_bam to where
+ * they reach its end, modulo the turn.
+ */
+static struct monitor_window window_of(uint32_t start_bam, uint32_t width_bam, int32_t n,
+                                       float rad_per_count)
+{
+    const uint32_t bam0 = bam_of_count(0, rad_per_count);
+    const uint32_t from = start_bam - bam0;
+    const uint32_t to = from + width_bam;
+    const int32_t first = first_count_from(from, bam0, n, rad_per_count);
+    const int32_t end = first_count_from(to, bam0, n, rad_per_count);
+    struct monitor_window w;
+    w.start_counts = first < n ? first : 0;
+    if (width_bam == 0u) {
+        w.width_counts = 0u;
+    } else if (to >= from) {
+        w.width_counts = (uint32_t)(end - first);
+    } else {
+        /* The window holds the binary angle of count 0: it wraps. */
+        w.width_counts = (uint32_t)(n - first + end);
+    }
+    return w;
+}
+
+/* Whether the count @p c is in @p w of a joint of @p n counts a turn. */
+static bool in_window(int32_t c, const struct monitor_window *w, int32_t n)
+{
+    int32_t d = c - w->start_counts; /* both in [0, n) */
+    d = d < 0 ? d + n : d;
+    return (uint32_t)d < w->width_counts;
+}
+
 /* Watch the whole of (-1 rad, +1 rad) around the index: the side is not known. */
-static void index_watch_unknown(struct monitor *m, struct monitor_index *x)
+static void index_watch_unknown(struct monitor_index *x)
 {
     x->side = 0;
-    x->watch_bam = x->index_bam + m->side_neg_bam;
-    x->watch_w_bam = m->side_w_bam + (m->side_pos_bam - m->side_neg_bam);
+    x->watch = x->both;
 }
 
 void monitor_init(struct monitor *m, const struct monitor_config *c, const struct estimator *est)
@@ -89,20 +148,27 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
     /* Open intervals: the first binary angle past the band, up to the last short of 1 rad. */
     const uint32_t band_bam = bam_of(c->index_band_rad);
     const uint32_t one_bam = bam_of(1.0f);
-    m->side_pos_bam = band_bam + 1u;
-    m->side_neg_bam = 1u - one_bam;
-    m->side_w_bam = one_bam - band_bam - 1u;
+    const uint32_t side_pos_bam = band_bam + 1u;
+    const uint32_t side_neg_bam = 1u - one_bam;
+    const uint32_t side_w_bam = one_bam - band_bam - 1u;
     m->all_homed = true;
     for (unsigned i = 0; i < 3; i++) {
         struct monitor_index *x = &m->index[i];
-        x->index_bam = bam_of(fmath_wrap_pi(c->index_rad[i]));
+        const uint32_t index_bam = bam_of(fmath_wrap_pi(c->index_rad[i]));
+        const int32_t n = (int32_t)c->steer_counts_per_rev[i];
+        const float rad_per_count = c->steer_rad_per_count[i];
+        x->counts_per_rev = n;
+        x->pos = window_of(index_bam + side_pos_bam, side_w_bam, n, rad_per_count);
+        x->neg = window_of(index_bam + side_neg_bam, side_w_bam, n, rad_per_count);
+        x->both = window_of(index_bam + side_neg_bam, side_w_bam + (side_pos_bam - side_neg_bam), n,
+                            rad_per_count);
         x->offset_counts = est->steer_offset_counts[i];
         x->homed = est->steer_homed[i];
         x->seen = false;
         x->missing = 0u;
-        index_watch_unknown(m, x);
+        index_watch_unknown(x);
         if (!x->homed) {
-            x->watch_w_bam = 0u; /* not before the chain is homed */
+            x->watch.width_counts = 0u; /* not before the chain is homed */
             m->all_homed = false;
         }
     }
@@ -180,7 +246,7 @@ static uint32_t index_pulse(struct monitor *m, const struct monitor_config *c,
         x->seen = true;
         x->missing = 0u;
     } else if (est->steer_homed[i]) {
-        index_watch_unknown(m, x); /* homed now: its side from this step on */
+        index_watch_unknown(x); /* homed now: its side from this step on */
     }
     x->offset_counts = est->steer_offset_counts[i];
     x->homed = est->steer_homed[i];
@@ -188,18 +254,16 @@ static uint32_t index_pulse(struct monitor *m, const struct monitor_config *c,
 }
 
 /*
- * The steering angle @p phi_bam of chain @p x entered its watched window:
+ * The steering count @p count of chain @p x entered its watched window:
  * which side of the index angle it is on now, with a band of twice the
  * tolerance around it (no flicker when the steering rests on the index);
  * a change of side is a pass, and a pass without a pulse is counted.
  */
-static uint32_t index_side_event(struct monitor *m, const struct monitor_config *c,
-                                 struct monitor_index *x, uint32_t phi_bam)
+static uint32_t index_side_event(const struct monitor_config *c, struct monitor_index *x,
+                                 int32_t count)
 {
-    const uint32_t rel = phi_bam - x->index_bam;
-    const int8_t side = rel - m->side_pos_bam < m->side_w_bam   ? 1
-                        : rel - m->side_neg_bam < m->side_w_bam ? -1
-                                                                : 0;
+    const int32_t n = x->counts_per_rev;
+    const int8_t side = in_window(count, &x->pos, n) ? 1 : in_window(count, &x->neg, n) ? -1 : 0;
     uint32_t faults = 0u;
     if (side == 0) {
         return 0u; /* in the band: the unknown side's window only */
@@ -212,8 +276,7 @@ static uint32_t index_side_event(struct monitor *m, const struct monitor_config 
     }
     x->side = side;
     /* From now on only the other side's window can change it. */
-    x->watch_bam = x->index_bam + (side > 0 ? m->side_neg_bam : m->side_pos_bam);
-    x->watch_w_bam = m->side_w_bam;
+    x->watch = side > 0 ? x->neg : x->pos;
     return faults;
 }
 
@@ -263,9 +326,9 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     }
     for (unsigned i = 0; i < 3; i++) {
         struct monitor_index *x = &m->index[i];
-        const uint32_t phi_bam = bam_of(est->phi_rad[i]); /* phi is in [-pi, pi) */
-        if (phi_bam - x->watch_bam < x->watch_w_bam) {
-            faults |= index_side_event(m, c, x, phi_bam);
+        const int32_t count = est->steer_count[i];
+        if (in_window(count, &x->watch, x->counts_per_rev)) {
+            faults |= index_side_event(c, x, count);
         }
     }
     /* Until every steering angle is known the fit's residual means nothing. */

@@ -55,12 +55,13 @@ struct monitor_config {
     float residual_time_s;
     float index_tolerance_counts; /**< an index this far from where the count puts it */
     float steer_counts_per_rev[3];
-    float index_rad[3];        /**< steering angle of each index pulse */
-    float index_band_rad;      /**< half-width of the band around it (no flicker) */
-    uint8_t index_missing_max; /**< index angle passed this many times without a pulse */
-    float saturation_scale;    /**< limit_scale below this ... */
-    float saturation_time_s;   /**< ... for this long */
-    float link_timeout_s;      /**< after the first heartbeat */
+    float steer_rad_per_count[3]; /**< the estimator's (its counts' angles) */
+    float index_rad[3];           /**< steering angle of each index pulse */
+    float index_band_rad;         /**< half-width of the band around it (no flicker) */
+    uint8_t index_missing_max;    /**< index angle passed this many times without a pulse */
+    float saturation_scale;       /**< limit_scale below this ... */
+    float saturation_time_s;      /**< ... for this long */
+    float link_timeout_s;         /**< after the first heartbeat */
 };
 
 /** The limits in the units a step works in, made when the period changes. */
@@ -85,18 +86,29 @@ struct monitor_limits {
 };
 
 /*
- * Steering angles in the index-side check are binary angles: 2^32 to the
- * turn, so that a difference of two wraps at +-pi by itself.
+ * The index-side check's windows are defined in binary angles, 2^32 to the
+ * turn, so that a difference to the index angle wraps at +-pi by itself; a
+ * steering count's binary angle is that of its angle (estimator_count_angle_rad()).
+ * The binary angles grow with the count through one turn, so a window's
+ * counts are one run of counts modulo the turn: made once from the binary
+ * angles, they let a step test the estimator's count as it is.
  */
+struct monitor_window {
+    int32_t start_counts;  /**< its first count, [0, counts_per_rev) ... */
+    uint32_t width_counts; /**< ... and the number of counts in it */
+};
+
 struct monitor_index {
-    uint32_t index_bam;    /**< the index angle */
-    uint32_t watch_bam;    /**< start of the window of angles that changes the side ... */
-    uint32_t watch_w_bam;  /**< ... and its width; 0 while the chain is not homed */
-    int32_t offset_counts; /**< the steering offset after the last index pulse */
-    int8_t side;           /**< -1, +1: which side of the index angle; 0 unknown */
-    bool homed;            /**< the estimator's homed flag after the last index pulse */
-    bool seen;             /**< an index pulse since the last pass */
-    uint8_t missing;       /**< passes in a row without a pulse */
+    struct monitor_window watch; /**< the counts that change the side; none while not homed */
+    int32_t counts_per_rev;      /**< of the steering joint */
+    int32_t offset_counts;       /**< the steering offset after the last index pulse */
+    int8_t side;                 /**< -1, +1: which side of the index angle; 0 unknown */
+    bool homed;                  /**< the estimator's homed flag after the last index pulse */
+    bool seen;                   /**< an index pulse since the last pass */
+    uint8_t missing;             /**< passes in a row without a pulse */
+    /* The side windows, from the index angle: (+band, +1 rad), (-1 rad, -band), and
+     * both with the band between (the side not known). */
+    struct monitor_window pos, neg, both;
 };
 
 struct monitor {
@@ -111,10 +123,6 @@ struct monitor {
     bool timers_running; /**< a stuck_steps or stall_steps is not zero */
     bool link_armed;
     bool all_homed; /**< every steering angle known (changes only at an index pulse) */
-    /* A side's window, from the index angle: (+band, +1 rad) or (-1 rad, -band). */
-    uint32_t side_pos_bam; /**< start of the + side's window */
-    uint32_t side_neg_bam; /**< start of the - side's window */
-    uint32_t side_w_bam;   /**< width of either */
     struct monitor_index index[3];
 };
 

@@ -136,7 +136,9 @@ static void steering_trig_from_counts_matches_double(void **state)
                 const double a = ((double)c + 0.5) * 2.0 * M_PI / (double)n;
                 worst = fmax(worst, fabs((double)est.trig.sin_phi[i] - sin(a)));
                 worst = fmax(worst, fabs((double)est.trig.cos_phi[i] - cos(a)));
-                assert_true(fabs((double)est.phi_rad[i] - remainder(a, 2.0 * M_PI)) < 4e-7);
+                assert_int_equal(est.steer_count[i], c);
+                assert_true(fabs((double)estimator_phi_rad(&est, &f.cfg, (unsigned)i) -
+                                 remainder(a, 2.0 * M_PI)) < 4e-7);
             }
         }
         print_message("%d counts a turn: steering sin/cos max error %.3g\n", n, worst);
@@ -176,8 +178,8 @@ static void steering_index_homes_the_absolute_angle(void **state)
     assert_true(est.steer_homed[1]);
     const double step_rad = 2.0 * M_PI / (gear * cpr);
     print_message("after homing: phi2 %.6f, true %.6f (one count %.2g rad)\n",
-                  (double)est.phi_rad[1], phi2, step_rad);
-    assert_true(fabs((double)est.phi_rad[1] - phi2) <= step_rad);
+                  (double)estimator_phi_rad(&est, &f.cfg, 1), phi2, step_rad);
+    assert_true(fabs((double)estimator_phi_rad(&est, &f.cfg, 1) - phi2) <= step_rad);
 }
 
 static void trajectory_is_the_papers_quintic_from_rest_to_rest(void **state)

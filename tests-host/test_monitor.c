@@ -157,12 +157,20 @@ static void the_times_are_whole_periods_at_every_rate(void **state)
     }
 }
 
+/* The estimator's count of the steering angle @p phi_rad of chain 0, [0, counts_per_rev). */
+static int32_t count_of(const struct fixture *f, float phi_rad)
+{
+    const int32_t n = f->est_cfg.counts_per_rev[1];
+    int32_t c = (int32_t)floorf(phi_rad / f->est_cfg.rad_per_count[1]) % n;
+    return c < 0 ? c + n : c;
+}
+
 /* Like make(), with steering 0's index pulse at @p index_rad. */
 static void make_index_at(struct fixture *f, float index_rad)
 {
     make(f);
     f->cfg.index_rad[0] = index_rad;
-    f->est.phi_rad[0] = index_rad;
+    f->est.steer_count[0] = count_of(f, index_rad);
     monitor_init(&f->m, &f->cfg, &f->est);
 }
 
@@ -391,9 +399,7 @@ static int passes_until_index_fault(struct fixture *f, float index_rad)
             passes++;
         }
         rel_before = rel;
-        float phi = index_rad + rel;
-        phi = phi >= 3.14159265f ? phi - 6.28318531f : phi; /* [-pi, pi), as the estimator's */
-        f->est.phi_rad[0] = phi;
+        f->est.steer_count[0] = count_of(f, index_rad + rel); /* across the count's wrap too */
         if ((estimate(f, 0, 0) & MONITOR_FAULT_INDEX) != 0u) {
             return passes;
         }
@@ -428,7 +434,8 @@ static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
     f.est.steer_offset_counts[2] = 12345;
     assert_int_equal(estimate(&f, 0, 1u << 5), 0);
     assert_int_equal(estimate(&f, 0, 1u << 5), 0);
-    /* Passing the index angle back and forth without a pulse: the second pass. */
+    /* Passing the index angle back and forth without a pulse: the second pass, also
+     * across the count's wrap (at angle 0). */
     make(&f);
     assert_int_equal(passes_until_index_fault(&f, 0.0f), 2);
     /* The same with the index next to the +-pi seam of the steering angle. */
@@ -436,10 +443,12 @@ static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
     assert_int_equal(passes_until_index_fault(&f, 3.0f), 2);
     /* A pulse at each pass: no fault. */
     make(&f);
+    float phi_before = 0.0f;
     for (int i = 0; i < 4000; i++) {
         const float phi = 0.5f * sinf(0.005f * (float)i);
-        const bool pulse = (f.est.phi_rad[0] < 0.0f) != (phi < 0.0f);
-        f.est.phi_rad[0] = phi;
+        const bool pulse = (phi_before < 0.0f) != (phi < 0.0f);
+        phi_before = phi;
+        f.est.steer_count[0] = count_of(&f, phi);
         assert_int_equal(estimate(&f, 0, pulse ? 1u << 1 : 0u), 0);
     }
     /* Not homed: no side, no passes. */
@@ -447,6 +456,51 @@ static void an_index_off_its_angle_or_missing_twice_is_a_fault(void **state)
     f.est.steer_homed[0] = false;
     monitor_init(&f.m, &f.cfg, &f.est);
     assert_int_equal(passes_until_index_fault(&f, 0.0f), -1);
+}
+
+/* Binary angle of the steering count @p c of chain @p i, as the monitor defines it. */
+static uint32_t count_bam(const struct fixture *f, unsigned i, int32_t c)
+{
+    const float phi = estimator_count_angle_rad(c, f->cfg.steer_rad_per_count[i]);
+    return (uint32_t)(int32_t)(phi * 170891318.9f) << 2;
+}
+
+static bool in_counts(const struct monitor_window *w, int32_t c, int32_t n)
+{
+    return (uint32_t)((c - w->start_counts + n) % n) < w->width_counts;
+}
+
+static void the_index_windows_in_counts_hold_the_counts_of_their_binary_angles(void **state)
+{
+    (void)state;
+    const float index_rad[5] = {0.0f, 3.0f, 3.1f, -3.1f, 1.0f}; /* wraps of count and angle */
+    for (int t = 0; t < 5; t++) {
+        struct fixture f;
+        make(&f);
+        for (unsigned i = 0; i < 3; i++) {
+            f.cfg.index_rad[i] = index_rad[(t + (int)i) % 5];
+        }
+        monitor_init(&f.m, &f.cfg, &f.est);
+        const uint32_t band = (uint32_t)(int32_t)(f.cfg.index_band_rad * 170891318.9f) << 2;
+        const uint32_t one = (uint32_t)(int32_t)(1.0f * 170891318.9f) << 2;
+        for (unsigned i = 0; i < 3; i++) {
+            const struct monitor_index *x = &f.m.index[i];
+            const int32_t n = x->counts_per_rev;
+            assert_int_equal(n, f.est_cfg.counts_per_rev[2 * i + 1]);
+            const uint32_t index_bam = (uint32_t)(int32_t)(f.cfg.index_rad[i] * 170891318.9f) << 2;
+            for (int32_t c = 0; c < n; c++) {
+                const uint32_t rel = count_bam(&f, i, c) - index_bam;
+                /* (+band, +1 rad), (-1 rad, -band), and (-1 rad, +1 rad), open */
+                const bool pos = rel - (band + 1u) < one - band - 1u;
+                const bool neg = rel - (1u - one) < one - band - 1u;
+                const bool both = rel - (1u - one) < 2u * one - 1u;
+                assert_int_equal(in_counts(&x->pos, c, n), pos);
+                assert_int_equal(in_counts(&x->neg, c, n), neg);
+                assert_int_equal(in_counts(&x->both, c, n), both);
+                assert_int_equal(in_counts(&x->watch, c, n), both); /* homed, side unknown */
+            }
+        }
+    }
 }
 
 static void a_fault_stops_the_controller_and_latches_until_cleared(void **state)
@@ -508,6 +562,7 @@ int main(void)
         cmocka_unit_test(nan_anywhere_is_a_fault),
         cmocka_unit_test(residual_must_persist_and_counts_only_when_homed),
         cmocka_unit_test(an_index_off_its_angle_or_missing_twice_is_a_fault),
+        cmocka_unit_test(the_index_windows_in_counts_hold_the_counts_of_their_binary_angles),
         cmocka_unit_test(a_fault_stops_the_controller_and_latches_until_cleared),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
