@@ -208,7 +208,10 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
     l->dt_s = dt_s;
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
         /* The count limits of this period, in whole counts (a step's work is integer). */
-        l->jump_max_counts[k] = (int32_t)(c->max_delta_counts[k] * dt_s + c->delta_margin_counts);
+        const int32_t jump = (int32_t)(c->max_delta_counts[k] * dt_s + c->delta_margin_counts);
+        /* A difference of two 16-bit readings is at most 2^15 in size: its square
+         * fits, and so does that of any limit that matters. */
+        l->jump_max_counts2[k] = jump < 0 ? -1 : jump >= 32768 ? 32768 * 32768 : jump * jump;
         l->reversal_max_counts[k] =
             (int32_t)(c->max_accel_counts_s2[k] * dt_s * dt_s + c->delta_margin_counts);
     }
@@ -295,7 +298,8 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
         const int32_t delta = est->delta_counts[k];
         const int32_t last = m->last_delta[k];
         m->last_delta[k] = delta;
-        margin |= (l->jump_max_counts[k] - delta) | (l->jump_max_counts[k] + delta);
+        /* |delta| above the limit: its square above the squared limit (one multiply-subtract). */
+        margin |= l->jump_max_counts2[k] - delta * delta;
         /* A reversal faster than any motor can brake is a sign flip, not motion: both
          * steps non-zero with different signs, tested in that order since signs that
          * differ are rare. A sudden stop is not tested here: a frozen counter is the

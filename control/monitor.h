@@ -67,7 +67,9 @@ struct monitor_config {
 /** The limits in the units a step works in, made when the period changes. */
 struct monitor_limits {
     float dt_s; /**< the period they were made for (0: not yet made) */
-    int32_t jump_max_counts[ACTUATOR_NJOINT];
+    /** the largest step of each joint, in counts, squared: a counter difference d is
+     * a jump where d d is above it (-1: every d; at most 2^30, above every d d) */
+    int32_t jump_max_counts2[ACTUATOR_NJOINT];
     int32_t reversal_max_counts[ACTUATOR_NJOINT];
     /* Each time of monitor_config in periods, rounded to the nearest, at least 1. */
     uint32_t stuck_steps;

@@ -99,6 +99,29 @@ static void a_jump_or_an_instant_reversal_is_a_glitch(void **state)
     assert_true((step_inputs(&f, -300, 0) & MONITOR_FAULT_GLITCH) != 0u); /* a sign flip */
 }
 
+static void a_jump_is_a_difference_above_the_limit_of_its_period(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    f.cfg.max_delta_counts[5] = 4e7f; /* a limit above any 16-bit difference at 2 ms */
+    const float dt_s[3] = {1e-4f, 1e-3f, 2e-3f};
+    for (int r = 0; r < 3; r++) {
+        for (unsigned k = 0; k < 6; k++) {
+            const int32_t jump =
+                (int32_t)(f.cfg.max_delta_counts[k] * dt_s[r] + f.cfg.delta_margin_counts);
+            /* Every difference of two 16-bit readings, from rest (no reversal). */
+            for (int32_t d = -32768; d <= 32767; d++) {
+                memset(f.est.delta_counts, 0, sizeof(f.est.delta_counts));
+                memset(f.m.last_delta, 0, sizeof(f.m.last_delta));
+                f.est.delta_counts[k] = d;
+                const uint32_t faults = monitor_estimate(&f.m, &f.cfg, &f.est, 0, 0, dt_s[r]);
+                assert_int_equal((faults & MONITOR_FAULT_GLITCH) != 0u, d > jump || d < -jump);
+            }
+        }
+    }
+}
+
 static void link_loss_counts_from_the_last_heartbeat_once_armed(void **state)
 {
     (void)state;
@@ -551,6 +574,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(fast_steady_motion_and_counter_wrap_are_no_glitch),
         cmocka_unit_test(a_jump_or_an_instant_reversal_is_a_glitch),
+        cmocka_unit_test(a_jump_is_a_difference_above_the_limit_of_its_period),
         cmocka_unit_test(link_loss_counts_from_the_last_heartbeat_once_armed),
         cmocka_unit_test(a_persistence_timer_saturates_and_never_wraps),
         cmocka_unit_test(the_times_are_whole_periods_at_every_rate),
