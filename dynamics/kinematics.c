@@ -250,17 +250,24 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     struct kin_grams used;
     ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
     if (!ls->all_chains) {
-        /* A chain left out (its steering angle unknown) contributes nothing. */
+        /*
+         * A chain left out (its steering angle unknown) contributes nothing:
+         * the sums of all three less its own terms (homing leaves out one).
+         */
         for (int k = 0; k < SYM3_N; k++) {
-            used.eta[k] = 0.0f;
-            used.theta[k] = 0.0f;
-            used.phi[k] = 0.0f;
+            used.eta[k] = g->eta[k];
+            used.theta[k] = g->theta[k];
+            used.phi[k] = g->phi[k];
         }
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-            if (use_chain[i]) {
+            if (!use_chain[i]) {
                 struct kin_grams chain;
                 chain_grams(geom->g_eta[i], geom->g_theta[i], &chain);
-                grams_add(&used, &chain);
+                for (int k = 0; k < SYM3_N; k++) {
+                    used.eta[k] -= chain.eta[k];
+                    used.theta[k] -= chain.theta[k];
+                    used.phi[k] -= chain.phi[k];
+                }
             }
         }
         g = &used;
@@ -408,17 +415,24 @@ static bool ls_solve_pair_some(const struct kin_ls *ls, const float rates_rad_s[
                                const float steps_rad[2 * ROBOT_NCHAIN], float disp[3],
                                bool *disp_ok)
 {
-    float theta_dot[ROBOT_NCHAIN], phi_dot[ROBOT_NCHAIN], d_theta[ROBOT_NCHAIN],
-        d_phi[ROBOT_NCHAIN];
+    /* kin_ls_solve() twice, its arithmetic unchanged, over the rows once. */
+    const struct kin_geometry *geom = ls->geom;
+    float rhs[3] = {0.0f, 0.0f, 0.0f};
+    float rhs_d[3] = {0.0f, 0.0f, 0.0f};
+    float theta_dot[ROBOT_NCHAIN], phi_dot[ROBOT_NCHAIN];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         theta_dot[i] = rates_rad_s[2u * i];
         phi_dot[i] = rates_rad_s[2u * i + 1u];
-        d_theta[i] = steps_rad[2u * i];
-        d_phi[i] = steps_rad[2u * i + 1u];
+        if (ls->use_chain[i]) {
+            ls_rhs(ls, geom->g_eta[i], geom->g_theta[i], steps_rad[2u * i], steps_rad[2u * i + 1u],
+                   rhs_d);
+            ls_rhs(ls, geom->g_eta[i], geom->g_theta[i], theta_dot[i], phi_dot[i], rhs);
+        }
     }
     float d[3];
-    *disp_ok = kin_ls_solve(ls, d_theta, d_phi, d, NULL, NULL);
-    const bool ok = kin_ls_solve(ls, theta_dot, phi_dot, nu, residual_m_s, rates);
+    *disp_ok = ls_finish(ls, rhs_d, d);
+    const bool ok = ls_finish(ls, rhs, nu);
+    ls_residual(ls, theta_dot, phi_dot, nu, ok, residual_m_s, rates);
     for (int a = 0; a < 3; a++) {
         disp[a] = d[a];
     }
