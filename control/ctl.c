@@ -222,11 +222,15 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
     }
 }
 
-/* Reference of the velocity generator: integrate the body-frame setpoint. */
-static void velocity_reference(struct ctl *ctl, float dt_s)
+/*
+ * Reference of the velocity generator: integrate the body-frame setpoint.
+ * Returns true when the generator is at its target and still. The target is
+ * within the limits: a range-checked command or the zero of a stop.
+ */
+static bool velocity_reference(struct ctl *ctl, float dt_s)
 {
-    trajectory_velocity_step(&ctl->velocity, ctl->velocity_target, &ctl->config->velocity_limits,
-                             dt_s);
+    const bool settled = trajectory_velocity_step_within(&ctl->velocity, ctl->velocity_target,
+                                                         &ctl->config->velocity_limits, dt_s);
     const float *v = ctl->velocity.vel;
     const float *a = ctl->velocity.accel;
     /* The new heading first: its sin/cos turned back by half the step give the midpoint's. */
@@ -251,6 +255,7 @@ static void velocity_reference(struct ctl *ctl, float dt_s)
     ctl->ref.accel[0] = c * ax - s * ay;
     ctl->ref.accel[1] = s * ax + c * ay;
     ctl->ref.accel[2] = a[2];
+    return settled;
 }
 
 /* Reference of a path at path time tau advancing at rate kappa (d kappa/dt = kappa_dot). */
@@ -369,7 +374,7 @@ static void update_reference(struct ctl *ctl, float dt_s)
         }
         break;
     case CTL_MODE_VELOCITY:
-        velocity_reference(ctl, dt_s);
+        (void)velocity_reference(ctl, dt_s);
         break;
     case CTL_MODE_STOPPING:
         if (ctl->stop_from_trajectory) {
@@ -381,11 +386,8 @@ static void update_reference(struct ctl *ctl, float dt_s)
                 set_hold(ctl, ctl->ref_pose);
             }
         } else {
-            velocity_reference(ctl, dt_s);
-            const float *v = ctl->velocity.vel;
-            const float *a = ctl->velocity.accel;
-            if (v[0] == 0.0f && v[1] == 0.0f && v[2] == 0.0f && a[0] == 0.0f && a[1] == 0.0f &&
-                a[2] == 0.0f) {
+            /* The target is zero: settled is every velocity and acceleration zero. */
+            if (velocity_reference(ctl, dt_s)) {
                 set_hold(ctl, ctl->ref_pose);
             }
         }

@@ -76,44 +76,74 @@ static inline float clamp_num(float x, float lo, float hi)
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
-void trajectory_velocity_step(struct trajectory_velocity *state, const float target[3],
-                              const struct trajectory_limits *limits, float dt_s)
+/*
+ * One step of the generator toward @p goal, each axis already within its
+ * velocity limit. Returns true when every axis ends at its goal with zero
+ * acceleration. The state is finite (range-checked goals, own arithmetic),
+ * so no compare below meets a NaN.
+ */
+static inline bool velocity_step(struct trajectory_velocity *state, const float goal[3],
+                                 const struct trajectory_limits *limits, float dt_s)
 {
+    const float dt2_s2 = dt_s * dt_s; /* once for the three axes */
+    bool settled = true;
     for (int axis = 0; axis < 3; axis++) {
-        const float vmax = limits->vel_max[axis];
-        const float amax = limits->accel_max[axis];
-        const float jmax = limits->jerk_max[axis];
-        const float jerk_step = jmax * dt_s; /* the largest change of acceleration a step */
-        const float goal = clamp_num(target[axis], -vmax, vmax);
+        const float goal_v = goal[axis];
         const float vel_before = state->vel[axis];
         const float accel_before = state->accel[axis];
-        const float err = goal - vel_before;
+        const float err = goal_v - vel_before;
         if (err == 0.0f && accel_before == 0.0f) {
-            state->vel[axis] = goal; /* at the goal and still: what the steps below give */
+            state->vel[axis] = goal_v; /* at the goal and still: what the steps below give */
             continue;
         }
+        const float jmax = limits->jerk_max[axis];
+        const float jerk_step = jmax * dt_s; /* the largest change of acceleration a step */
         /*
          * The acceleration from which a jerk-limited ramp just reaches the
          * goal with zero acceleration: a^2 / (2 j) = |err|.
          */
         const float err_mag = fmath_absf(err);
-        float a_goal = min_num(fmath_sqrtf(2.0f * jmax * err_mag), amax);
+        float a_goal = min_num(fmath_sqrtf(2.0f * jmax * err_mag), limits->accel_max[axis]);
         if (err < 0.0f) {
             a_goal = -a_goal;
         }
         const float accel = accel_before + clamp_num(a_goal - accel_before, -jerk_step, jerk_step);
         float vel = vel_before + accel * dt_s;
-        /* Land on the goal instead of stepping over it. */
-        float accel_out = accel;
-        /* Past the goal: vel - goal has the sign of err (one product, not four tests). */
-        if ((vel - goal) * err > 0.0f ||
-            (err_mag < jerk_step * dt_s * dt_s && fmath_absf(accel) < jerk_step)) {
-            vel = goal;
-            accel_out = 0.0f;
+        /*
+         * Land on the goal instead of stepping over it. Past the goal: vel -
+         * goal has the sign of err (one product, not four tests). A step that
+         * does not land never ends at the goal with zero acceleration: that
+         * needs accel == 0 and vel == vel_before == goal, so err == 0, which
+         * the second test lands (j dt^3 > 0). So landing is being settled.
+         */
+        if ((vel - goal_v) * err > 0.0f ||
+            (err_mag < jerk_step * dt2_s2 && fmath_absf(accel) < jerk_step)) {
+            state->vel[axis] = goal_v;
+            state->accel[axis] = 0.0f;
+        } else {
+            state->vel[axis] = vel;
+            state->accel[axis] = accel;
+            settled = false;
         }
-        state->vel[axis] = vel;
-        state->accel[axis] = accel_out;
     }
+    return settled;
+}
+
+bool trajectory_velocity_step(struct trajectory_velocity *state, const float target[3],
+                              const struct trajectory_limits *limits, float dt_s)
+{
+    float goal[3];
+    for (int axis = 0; axis < 3; axis++) {
+        const float vmax = limits->vel_max[axis];
+        goal[axis] = clamp_num(target[axis], -vmax, vmax);
+    }
+    return velocity_step(state, goal, limits, dt_s);
+}
+
+bool trajectory_velocity_step_within(struct trajectory_velocity *state, const float goal[3],
+                                     const struct trajectory_limits *limits, float dt_s)
+{
+    return velocity_step(state, goal, limits, dt_s);
 }
 
 float trajectory_stop_scale(float kappa, float decel_1_s2, float dt_s, float *kappa_dot)

@@ -259,6 +259,38 @@ static void velocity_setpoint_respects_acceleration_and_jerk_limits(void **state
     assert_float_equal(v.vel[2], 2.0f, 1e-6f);
 }
 
+static void velocity_generator_reports_settled_exactly_when_at_rest_on_its_goal(void **state)
+{
+    (void)state;
+    const struct trajectory_limits lim = {
+        {1.0f, 1.0f, 2.0f}, {1.0f, 1.0f, 4.0f}, {5.0f, 5.0f, 20.0f}};
+    /* Goals within the limits: the unclamped step gives the same bits. */
+    const float goals[4][3] = {
+        {0.8f, -0.5f, 1.5f}, {0.0f, 0.0f, 0.0f}, {-1.0f, 1e-7f, -2.0f}, {0.3f, 0.3f, 0.0f}};
+    for (int rate = 0; rate < 2; rate++) {
+        const float dt = rate == 0 ? 1e-3f : 1e-4f;
+        struct trajectory_velocity a, b;
+        memset(&a, 0, sizeof(a));
+        memset(&b, 0, sizeof(b));
+        const int per_goal = (int)(5.0f / dt); /* 5 s each */
+        int settled_steps = 0;
+        for (int step = 0; step < 4 * per_goal; step++) {
+            const float *goal = goals[step / per_goal];
+            const bool sa = trajectory_velocity_step(&a, goal, &lim, dt);
+            const bool sb = trajectory_velocity_step_within(&b, goal, &lim, dt);
+            assert_memory_equal(&a, &b, sizeof(a));
+            assert_int_equal(sa, sb);
+            bool at_rest = true;
+            for (int k = 0; k < 3; k++) {
+                at_rest = at_rest && a.vel[k] == goal[k] && a.accel[k] == 0.0f;
+            }
+            assert_int_equal(sa, at_rest);
+            settled_steps += sa ? 1 : 0;
+        }
+        assert_true(settled_steps > 2 * per_goal); /* each goal is reached within 2.5 s */
+    }
+}
+
 static void motor_model_inverts_the_dc_motor_equation(void **state)
 {
     (void)state;
@@ -533,6 +565,7 @@ int main(void)
         cmocka_unit_test(trajectory_is_the_papers_quintic_from_rest_to_rest),
         cmocka_unit_test(trajectory_derivatives_match_central_differences),
         cmocka_unit_test(velocity_setpoint_respects_acceleration_and_jerk_limits),
+        cmocka_unit_test(velocity_generator_reports_settled_exactly_when_at_rest_on_its_goal),
         cmocka_unit_test(motor_model_inverts_the_dc_motor_equation),
         cmocka_unit_test(out_of_range_commands_are_rejected_and_change_nothing),
         cmocka_unit_test(unhomed_robot_refuses_to_move),
