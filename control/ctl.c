@@ -222,6 +222,11 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
     }
 }
 
+/* The float pi and 2 pi in two parts: CTL_TWO_PI_HI + CTL_TWO_PI_LO is 2 pi within 1e-14. */
+#define CTL_PI_F      3.141592741e+0f
+#define CTL_TWO_PI_HI 6.283185482e+0f
+#define CTL_TWO_PI_LO (-1.748455531e-7f)
+
 /*
  * Reference of the velocity generator: integrate the body-frame setpoint.
  * Returns true when the generator is at its target and still. The target is
@@ -235,6 +240,17 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
     const float *a = ctl->velocity.accel;
     /* The new heading first: its sin/cos turned back by half the step give the midpoint's. */
     fmath_accumulate(&ctl->ref_pose[2], &ctl->ref_pose_carry[2], dt_s * v[2]);
+    /*
+     * Kept in [-pi, pi) as the estimator's heading, so that the law's heading
+     * error stays on fmath_wrap_pi()'s fast path: one compare a step. A step
+     * turns by |dt w| <= 2e-3 * vel_max[2], far below a turn, so one turn
+     * off is all there can be to take; the compensation stays with the fraction.
+     */
+    const float heading = ctl->ref_pose[2];
+    if (!(fmath_absf(heading) < CTL_PI_F)) {
+        ctl->ref_pose[2] = heading >= 0.0f ? (heading - CTL_TWO_PI_HI) - CTL_TWO_PI_LO
+                                           : (heading + CTL_TWO_PI_HI) + CTL_TWO_PI_LO;
+    }
     float s, c;
     fmath_sincosf_near(ctl->ref_pose[2], &s, &c);
     float s_mid, c_mid;
@@ -258,17 +274,46 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
     return settled;
 }
 
+/*
+ * A path's heading start + s, the start in [-pi, pi) (the estimator's) and s
+ * in [0, 2 pi], brought into [-pi, pi) as the estimator's heading, so that the
+ * law's heading error stays on fmath_wrap_pi()'s fast path: one compare.
+ * h - CTL_TWO_PI_HI is exact for h in [pi, 4 pi] (Sterbenz).
+ */
+static float path_heading(float heading_rad)
+{
+    return heading_rad >= CTL_PI_F ? (heading_rad - CTL_TWO_PI_HI) - CTL_TWO_PI_LO : heading_rad;
+}
+
+/*
+ * Path time advances with the step, compensated: a float time near 60 s
+ * rounds each 0.1 ms step by up to 2 %, which would run the reference at a
+ * speed its own velocity does not match (1 mm of tracking error at 10 kHz
+ * before this).
+ */
+static void path_time_advance(struct ctl *ctl, float dt_s)
+{
+    fmath_accumulate(&ctl->path_time_s, &ctl->path_time_carry, dt_s);
+}
+
+/* Reference of a running path (kappa = 1, kappa_dot = 0): the path's point as it is. */
+static void path_reference_running(struct ctl *ctl, float dt_s)
+{
+    path_time_advance(ctl, dt_s);
+    trajectory_eval(&ctl->path, ctl->path_time_s, &ctl->ref);
+    ctl->ref.pose[2] = path_heading(ctl->ref.pose[2]);
+    for (int a = 0; a < 3; a++) {
+        ctl->ref_pose[a] = ctl->ref.pose[a];
+    }
+}
+
 /* Reference of a path at path time tau advancing at rate kappa (d kappa/dt = kappa_dot). */
 static void path_reference(struct ctl *ctl, float kappa_dot, float dt_s)
 {
-    /*
-     * Compensated: a float time near 60 s rounds each 0.1 ms step by up to
-     * 2 %, which would run the reference at a speed its own velocity does
-     * not match (1 mm of tracking error at 10 kHz before this).
-     */
-    fmath_accumulate(&ctl->path_time_s, &ctl->path_time_carry, ctl->path_rate * dt_s);
+    path_time_advance(ctl, ctl->path_rate * dt_s);
     struct trajectory_point p;
     trajectory_eval(&ctl->path, ctl->path_time_s, &p);
+    p.pose[2] = path_heading(p.pose[2]);
     const float k = ctl->path_rate;
     for (int a = 0; a < 3; a++) {
         ctl->ref.pose[a] = p.pose[a];
@@ -368,7 +413,7 @@ static void update_reference(struct ctl *ctl, float dt_s)
 {
     switch (ctl->mode) {
     case CTL_MODE_TRAJECTORY:
-        path_reference(ctl, 0.0f, dt_s);
+        path_reference_running(ctl, dt_s); /* path_rate is 1 until a stop */
         if (ctl->path_time_s >= ctl->path.period_s) {
             set_hold(ctl, ctl->ref_pose);
         }

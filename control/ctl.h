@@ -165,9 +165,9 @@ struct ctl {
     float path_rate;       /**< kappa: path seconds per second (1 while running) */
     struct trajectory_velocity velocity;
     float velocity_target[3];
-    float ref_pose[3]; /**< HOLD / VELOCITY reference pose (heading unwrapped) */
+    float ref_pose[3]; /**< HOLD / VELOCITY reference pose (heading in [-pi, pi), as est's) */
     float ref_pose_carry[3];
-    struct trajectory_point ref;
+    struct trajectory_point ref; /**< this step's reference, heading as ref_pose's */
     bool stop_from_trajectory;
     uint8_t homing_phase; /**< 0, 1: swivel caster 1, 2; 2: circle for caster 3 */
     float homing_time_s;  /**< time in the present phase */

@@ -498,6 +498,79 @@ static void saturated_command_keeps_its_direction(void **state)
     assert_true(out.telemetry.force[1] > 0.0f);
 }
 
+/* The wrapped difference a - b in (-pi, pi]. */
+static double angle_diff(double a, double b)
+{
+    return remainder(a - b, 2.0 * M_PI);
+}
+
+static void reference_heading_stays_wrapped_as_the_estimators(void **state)
+{
+    (void)state;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    struct ctl ctl;
+    const float phi[3] = {1.57f, 1.57f, 1.57f};
+    make_ctl(&ctl, &cfg, &act, phi);
+    struct ctl_outputs out;
+    struct ctl_command cmd = {0};
+    /* A velocity setpoint turning at 2 rad/s from just below pi: across pi. */
+    cmd.seq = 1;
+    cmd.kind = CTL_CMD_VELOCITY;
+    cmd.velocity[2] = 2.0f;
+    for (int k = 0; k < 600; k++) {
+        step_with(&ctl, &cmd, &out);
+    }
+    assert_int_equal(out.mode, CTL_MODE_VELOCITY);
+    ctl.ref_pose[2] = 3.1f;
+    double before = 3.1, turned = 0.0;
+    for (int k = 0; k < 100; k++) {
+        step_with(&ctl, &cmd, &out);
+        const double h = (double)ctl.ref.pose[2];
+        assert_true(h >= -M_PI && h < M_PI);
+        turned += angle_diff(h, before);
+        assert_true(fabs(angle_diff(h, before) - 1e-3 * (double)ctl.velocity.vel[2]) < 1e-6);
+        before = h;
+    }
+    assert_true(turned > 0.15 && ctl.ref.pose[2] < 0.0f); /* crossed */
+    /* A lap of a path: start + s up to start + 2 pi, kept in [-pi, pi), ends at the
+     * start. No feedback: the robot stands, so only the feedforward's small
+     * torques, which keep the monitor content. */
+    make_ctl(&ctl, &cfg, &act, phi);
+    for (int a = 0; a < 3; a++) {
+        cfg.gains.kp_1_s2[a] = 0.0f;
+        cfg.gains.kv_1_s[a] = 0.0f;
+    }
+    ctl.est.pose[2] = 0.5f;
+    cmd.seq = 2;
+    cmd.kind = CTL_CMD_TRAJECTORY;
+    cmd.trajectory = TRAJECTORY_CIRCLE;
+    cmd.semi_x_m = cmd.semi_y_m = 0.1f;
+    cmd.period_s = 30.0f;
+    struct trajectory_path path;
+    const float start[3] = {0.0f, 0.0f, 0.5f};
+    trajectory_paper(&path, TRAJECTORY_CIRCLE, start);
+    path.semi_x_m = path.semi_y_m = 0.1f;
+    path.period_s = 30.0f;
+    trajectory_prepare(&path);
+    bool wrapped = false;
+    for (int k = 1; k <= 30000; k++) {
+        ctl.est.pose[2] = 0.5f; /* the robot stands; the estimate is where it started */
+        step_with(&ctl, &cmd, &out);
+        const double h = (double)ctl.ref.pose[2];
+        assert_true(h >= -M_PI && h < M_PI);
+        struct trajectory_point p;
+        trajectory_eval(&path, 1e-3f * (float)k, &p);
+        assert_true(fabs(angle_diff(h, (double)p.pose[2])) < 1e-5);
+        wrapped = wrapped || h < 0.0;
+    }
+    assert_true(wrapped);
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.mode, CTL_MODE_HOLD);
+    assert_float_equal(ctl.ref_pose[2], 0.5f, 1e-5f);
+}
+
 /* Torques of 20 steps accelerating from rest, with one null-space choice. */
 static void accelerate(float d_m, bool least_force, float tau[4], float force[3])
 {
@@ -571,6 +644,7 @@ int main(void)
         cmocka_unit_test(unhomed_robot_refuses_to_move),
         cmocka_unit_test(homing_that_never_sees_an_index_times_out_with_motors_off),
         cmocka_unit_test(saturated_command_keeps_its_direction),
+        cmocka_unit_test(reference_heading_stays_wrapped_as_the_estimators),
         cmocka_unit_test(least_floor_force_lowers_the_floor_forces_for_the_same_force),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
