@@ -98,9 +98,11 @@ static bool homed(const struct ctl *ctl)
     return (ctl->est.steer_homed[0] & ctl->est.steer_homed[1] & ctl->est.steer_homed[2]) != 0;
 }
 
+/* For finite bounds: a NaN fails both compares and an infinity one of them,
+ * so no separate finiteness test is needed. */
 static bool in_range(float x, float lo, float hi)
 {
-    return fmath_isfinitef(x) && x >= lo && x <= hi;
+    return x >= lo && x <= hi;
 }
 
 /* A controlled stop: along the path, or the velocity ramped to zero; homing has
@@ -174,7 +176,9 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         for (int a = 0; a < 3; a++) {
             ctl->path.start[a] = ctl->est.pose[a];
         }
-        trajectory_prepare(&ctl->path);
+        /* The estimator's sin/cos of its heading, this step's fmath_sincosf_near()
+         * of it (a step whose estimate failed goes IDLE). */
+        trajectory_prepare_sincos(&ctl->path, ctl->est.sin_heading, ctl->est.cos_heading);
         ctl->path_time_s = 0.0f;
         ctl->path_time_carry = 0.0f;
         ctl->path_rate = 1.0f;
@@ -182,8 +186,8 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_VELOCITY:
         for (int a = 0; a < 3; a++) {
-            const float vmax = cfg->velocity_limits.vel_max[a];
-            if (!in_range(cmd->velocity[a], -vmax, vmax)) {
+            /* in_range(v, -vmax, vmax) in one compare; a NaN fails it too */
+            if (!(fmath_absf(cmd->velocity[a]) <= cfg->velocity_limits.vel_max[a])) {
                 return CTL_COMMAND_REJECTED_VALUE;
             }
         }

@@ -24,7 +24,15 @@ void trajectory_paper(struct trajectory_path *path, enum trajectory_kind kind, c
 
 void trajectory_prepare(struct trajectory_path *path)
 {
-    fmath_sincosf_near(path->start[2], &path->start_sin, &path->start_cos);
+    float s, c;
+    fmath_sincosf_near(path->start[2], &s, &c);
+    trajectory_prepare_sincos(path, s, c);
+}
+
+void trajectory_prepare_sincos(struct trajectory_path *path, float start_sin, float start_cos)
+{
+    path->start_sin = start_sin;
+    path->start_cos = start_cos;
 }
 
 void trajectory_eval(const struct trajectory_path *path, float tau_s,

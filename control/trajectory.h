@@ -38,6 +38,13 @@ struct trajectory_path {
 void trajectory_prepare(struct trajectory_path *path);
 
 /**
+ * trajectory_prepare() with the sine and cosine of start[2] given, as
+ * fmath_sincosf_near() gives them (the same results then), for a caller that
+ * has them already. Context: any.
+ */
+void trajectory_prepare_sincos(struct trajectory_path *path, float start_sin, float start_cos);
+
+/**
  * The paper's circle: R 5 m, 60 s, or ellipse: 3 m x 1 m, 30 s, from @p start.
  */
 void trajectory_paper(struct trajectory_path *path, enum trajectory_kind kind,

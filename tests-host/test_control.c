@@ -382,6 +382,73 @@ static void out_of_range_commands_are_rejected_and_change_nothing(void **state)
     assert_int_equal(out.mode, CTL_MODE_TRAJECTORY);
 }
 
+static void command_checks_refuse_nan_and_infinity_and_take_the_bounds(void **state)
+{
+    (void)state;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    struct ctl ctl;
+    const float phi[3] = {1.57f, 1.57f, 1.57f};
+    make_ctl(&ctl, &cfg, &act, phi);
+    struct ctl_outputs out;
+    struct ctl_command cmd = {0};
+    const float bad[5] = {NAN, -NAN, INFINITY, -INFINITY, -0.0f};
+    uint32_t seq = 1;
+    for (int field = 0; field < 3; field++) {
+        for (int k = 0; k < 5; k++) {
+            cmd.seq = seq++;
+            cmd.kind = CTL_CMD_TRAJECTORY;
+            cmd.trajectory = TRAJECTORY_ELLIPSE;
+            cmd.semi_x_m = field == 0 ? bad[k] : 0.1f;
+            cmd.semi_y_m = field == 1 ? bad[k] : 50.0f;
+            cmd.period_s = field == 2 ? bad[k] : 3600.0f;
+            step_with(&ctl, &cmd, &out);
+            assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_VALUE);
+            cmd.seq = seq++;
+            cmd.kind = CTL_CMD_VELOCITY;
+            memset(cmd.velocity, 0, sizeof(cmd.velocity));
+            cmd.velocity[field] = bad[k];
+            step_with(&ctl, &cmd, &out);
+            assert_int_equal(out.command_status,
+                             k == 4 ? CTL_COMMAND_ACCEPTED : CTL_COMMAND_REJECTED_VALUE);
+            cmd.seq = seq++;
+            cmd.kind = CTL_CMD_STOP;
+            for (int n = 0; n < 3 && out.mode != CTL_MODE_HOLD; n++) {
+                step_with(&ctl, &cmd, &out);
+            }
+            cmd.seq = seq++;
+            cmd.kind = CTL_CMD_IDLE;
+            step_with(&ctl, &cmd, &out);
+        }
+    }
+    /* The bounds themselves are taken: +-vel_max and the path's limits. */
+    cmd.seq = seq++;
+    cmd.kind = CTL_CMD_VELOCITY;
+    cmd.velocity[0] = -cfg.velocity_limits.vel_max[0];
+    cmd.velocity[1] = cfg.velocity_limits.vel_max[1];
+    cmd.velocity[2] = -cfg.velocity_limits.vel_max[2];
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_ACCEPTED);
+    cmd.seq = seq++;
+    cmd.kind = CTL_CMD_IDLE;
+    step_with(&ctl, &cmd, &out);
+    /* A path from a turned start: its frame is the estimator's sin/cos, as prepare gives. */
+    ctl.est.pose[2] = -2.5f;
+    cmd.seq = seq++;
+    cmd.kind = CTL_CMD_TRAJECTORY;
+    cmd.semi_x_m = 0.1f;
+    cmd.semi_y_m = 50.0f;
+    cmd.period_s = 3600.0f;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_ACCEPTED);
+    assert_int_equal(out.mode, CTL_MODE_TRAJECTORY);
+    struct trajectory_path path = ctl.path;
+    trajectory_prepare(&path);
+    assert_memory_equal(&path, &ctl.path, sizeof(path));
+    assert_float_equal(ctl.path.start[2], -2.5f, 0.0f);
+}
+
 static void unhomed_robot_refuses_to_move(void **state)
 {
     (void)state;
@@ -641,6 +708,7 @@ int main(void)
         cmocka_unit_test(velocity_generator_reports_settled_exactly_when_at_rest_on_its_goal),
         cmocka_unit_test(motor_model_inverts_the_dc_motor_equation),
         cmocka_unit_test(out_of_range_commands_are_rejected_and_change_nothing),
+        cmocka_unit_test(command_checks_refuse_nan_and_infinity_and_take_the_bounds),
         cmocka_unit_test(unhomed_robot_refuses_to_move),
         cmocka_unit_test(homing_that_never_sees_an_index_times_out_with_motors_off),
         cmocka_unit_test(saturated_command_keeps_its_direction),
