@@ -98,9 +98,11 @@ static bool homed(const struct ctl *ctl)
     return (ctl->est.steer_homed[0] & ctl->est.steer_homed[1] & ctl->est.steer_homed[2]) != 0;
 }
 
+/* For finite bounds: a NaN fails both compares and an infinity one of them,
+ * so no separate finiteness test is needed. */
 static bool in_range(float x, float lo, float hi)
 {
-    return fmath_isfinitef(x) && x >= lo && x <= hi;
+    return x >= lo && x <= hi;
 }
 
 /* A controlled stop: along the path, or the velocity ramped to zero; homing has
@@ -174,7 +176,9 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         for (int a = 0; a < 3; a++) {
             ctl->path.start[a] = ctl->est.pose[a];
         }
-        trajectory_prepare(&ctl->path);
+        /* The estimator's sin/cos of its heading, this step's fmath_sincosf_near()
+         * of it (a step whose estimate failed goes IDLE). */
+        trajectory_prepare_sincos(&ctl->path, ctl->est.sin_heading, ctl->est.cos_heading);
         ctl->path_time_s = 0.0f;
         ctl->path_time_carry = 0.0f;
         ctl->path_rate = 1.0f;
@@ -182,8 +186,8 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_VELOCITY:
         for (int a = 0; a < 3; a++) {
-            const float vmax = cfg->velocity_limits.vel_max[a];
-            if (!in_range(cmd->velocity[a], -vmax, vmax)) {
+            /* in_range(v, -vmax, vmax) in one compare; a NaN fails it too */
+            if (!(fmath_absf(cmd->velocity[a]) <= cfg->velocity_limits.vel_max[a])) {
                 return CTL_COMMAND_REJECTED_VALUE;
             }
         }
@@ -222,15 +226,35 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
     }
 }
 
-/* Reference of the velocity generator: integrate the body-frame setpoint. */
-static void velocity_reference(struct ctl *ctl, float dt_s)
+/* The float pi and 2 pi in two parts: CTL_TWO_PI_HI + CTL_TWO_PI_LO is 2 pi within 1e-14. */
+#define CTL_PI_F      3.141592741e+0f
+#define CTL_TWO_PI_HI 6.283185482e+0f
+#define CTL_TWO_PI_LO (-1.748455531e-7f)
+
+/*
+ * Reference of the velocity generator: integrate the body-frame setpoint.
+ * Returns true when the generator is at its target and still. The target is
+ * within the limits: a range-checked command or the zero of a stop.
+ */
+static bool velocity_reference(struct ctl *ctl, float dt_s)
 {
-    trajectory_velocity_step(&ctl->velocity, ctl->velocity_target, &ctl->config->velocity_limits,
-                             dt_s);
+    const bool settled = trajectory_velocity_step_within(&ctl->velocity, ctl->velocity_target,
+                                                         &ctl->config->velocity_limits, dt_s);
     const float *v = ctl->velocity.vel;
     const float *a = ctl->velocity.accel;
     /* The new heading first: its sin/cos turned back by half the step give the midpoint's. */
     fmath_accumulate(&ctl->ref_pose[2], &ctl->ref_pose_carry[2], dt_s * v[2]);
+    /*
+     * Kept in [-pi, pi) as the estimator's heading, so that the law's heading
+     * error stays on fmath_wrap_pi()'s fast path: one compare a step. A step
+     * turns by |dt w| <= 2e-3 * vel_max[2], far below a turn, so one turn
+     * off is all there can be to take; the compensation stays with the fraction.
+     */
+    const float heading = ctl->ref_pose[2];
+    if (!(fmath_absf(heading) < CTL_PI_F)) {
+        ctl->ref_pose[2] = heading >= 0.0f ? (heading - CTL_TWO_PI_HI) - CTL_TWO_PI_LO
+                                           : (heading + CTL_TWO_PI_HI) + CTL_TWO_PI_LO;
+    }
     float s, c;
     fmath_sincosf_near(ctl->ref_pose[2], &s, &c);
     float s_mid, c_mid;
@@ -251,19 +275,49 @@ static void velocity_reference(struct ctl *ctl, float dt_s)
     ctl->ref.accel[0] = c * ax - s * ay;
     ctl->ref.accel[1] = s * ax + c * ay;
     ctl->ref.accel[2] = a[2];
+    return settled;
+}
+
+/*
+ * A path's heading start + s, the start in [-pi, pi) (the estimator's) and s
+ * in [0, 2 pi], brought into [-pi, pi) as the estimator's heading, so that the
+ * law's heading error stays on fmath_wrap_pi()'s fast path: one compare.
+ * h - CTL_TWO_PI_HI is exact for h in [pi, 4 pi] (Sterbenz).
+ */
+static float path_heading(float heading_rad)
+{
+    return heading_rad >= CTL_PI_F ? (heading_rad - CTL_TWO_PI_HI) - CTL_TWO_PI_LO : heading_rad;
+}
+
+/*
+ * Path time advances with the step, compensated: a float time near 60 s
+ * rounds each 0.1 ms step by up to 2 %, which would run the reference at a
+ * speed its own velocity does not match (1 mm of tracking error at 10 kHz
+ * before this).
+ */
+static void path_time_advance(struct ctl *ctl, float dt_s)
+{
+    fmath_accumulate(&ctl->path_time_s, &ctl->path_time_carry, dt_s);
+}
+
+/* Reference of a running path (kappa = 1, kappa_dot = 0): the path's point as it is. */
+static void path_reference_running(struct ctl *ctl, float dt_s)
+{
+    path_time_advance(ctl, dt_s);
+    trajectory_eval(&ctl->path, ctl->path_time_s, &ctl->ref);
+    ctl->ref.pose[2] = path_heading(ctl->ref.pose[2]);
+    for (int a = 0; a < 3; a++) {
+        ctl->ref_pose[a] = ctl->ref.pose[a];
+    }
 }
 
 /* Reference of a path at path time tau advancing at rate kappa (d kappa/dt = kappa_dot). */
 static void path_reference(struct ctl *ctl, float kappa_dot, float dt_s)
 {
-    /*
-     * Compensated: a float time near 60 s rounds each 0.1 ms step by up to
-     * 2 %, which would run the reference at a speed its own velocity does
-     * not match (1 mm of tracking error at 10 kHz before this).
-     */
-    fmath_accumulate(&ctl->path_time_s, &ctl->path_time_carry, ctl->path_rate * dt_s);
+    path_time_advance(ctl, ctl->path_rate * dt_s);
     struct trajectory_point p;
     trajectory_eval(&ctl->path, ctl->path_time_s, &p);
+    p.pose[2] = path_heading(p.pose[2]);
     const float k = ctl->path_rate;
     for (int a = 0; a < 3; a++) {
         ctl->ref.pose[a] = p.pose[a];
@@ -363,13 +417,13 @@ static void update_reference(struct ctl *ctl, float dt_s)
 {
     switch (ctl->mode) {
     case CTL_MODE_TRAJECTORY:
-        path_reference(ctl, 0.0f, dt_s);
+        path_reference_running(ctl, dt_s); /* path_rate is 1 until a stop */
         if (ctl->path_time_s >= ctl->path.period_s) {
             set_hold(ctl, ctl->ref_pose);
         }
         break;
     case CTL_MODE_VELOCITY:
-        velocity_reference(ctl, dt_s);
+        (void)velocity_reference(ctl, dt_s);
         break;
     case CTL_MODE_STOPPING:
         if (ctl->stop_from_trajectory) {
@@ -381,11 +435,8 @@ static void update_reference(struct ctl *ctl, float dt_s)
                 set_hold(ctl, ctl->ref_pose);
             }
         } else {
-            velocity_reference(ctl, dt_s);
-            const float *v = ctl->velocity.vel;
-            const float *a = ctl->velocity.accel;
-            if (v[0] == 0.0f && v[1] == 0.0f && v[2] == 0.0f && a[0] == 0.0f && a[1] == 0.0f &&
-                a[2] == 0.0f) {
+            /* The target is zero: settled is every velocity and acceleration zero. */
+            if (velocity_reference(ctl, dt_s)) {
                 set_hold(ctl, ctl->ref_pose);
             }
         }

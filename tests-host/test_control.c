@@ -261,6 +261,38 @@ static void velocity_setpoint_respects_acceleration_and_jerk_limits(void **state
     assert_float_equal(v.vel[2], 2.0f, 1e-6f);
 }
 
+static void velocity_generator_reports_settled_exactly_when_at_rest_on_its_goal(void **state)
+{
+    (void)state;
+    const struct trajectory_limits lim = {
+        {1.0f, 1.0f, 2.0f}, {1.0f, 1.0f, 4.0f}, {5.0f, 5.0f, 20.0f}};
+    /* Goals within the limits: the unclamped step gives the same bits. */
+    const float goals[4][3] = {
+        {0.8f, -0.5f, 1.5f}, {0.0f, 0.0f, 0.0f}, {-1.0f, 1e-7f, -2.0f}, {0.3f, 0.3f, 0.0f}};
+    for (int rate = 0; rate < 2; rate++) {
+        const float dt = rate == 0 ? 1e-3f : 1e-4f;
+        struct trajectory_velocity a, b;
+        memset(&a, 0, sizeof(a));
+        memset(&b, 0, sizeof(b));
+        const int per_goal = (int)(5.0f / dt); /* 5 s each */
+        int settled_steps = 0;
+        for (int step = 0; step < 4 * per_goal; step++) {
+            const float *goal = goals[step / per_goal];
+            const bool sa = trajectory_velocity_step(&a, goal, &lim, dt);
+            const bool sb = trajectory_velocity_step_within(&b, goal, &lim, dt);
+            assert_memory_equal(&a, &b, sizeof(a));
+            assert_int_equal(sa, sb);
+            bool at_rest = true;
+            for (int k = 0; k < 3; k++) {
+                at_rest = at_rest && a.vel[k] == goal[k] && a.accel[k] == 0.0f;
+            }
+            assert_int_equal(sa, at_rest);
+            settled_steps += sa ? 1 : 0;
+        }
+        assert_true(settled_steps > 2 * per_goal); /* each goal is reached within 2.5 s */
+    }
+}
+
 static void motor_model_inverts_the_dc_motor_equation(void **state)
 {
     (void)state;
@@ -350,6 +382,73 @@ static void out_of_range_commands_are_rejected_and_change_nothing(void **state)
     cmd.kind = CTL_CMD_IDLE;
     step_with(&ctl, &cmd, &out);
     assert_int_equal(out.mode, CTL_MODE_TRAJECTORY);
+}
+
+static void command_checks_refuse_nan_and_infinity_and_take_the_bounds(void **state)
+{
+    (void)state;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    struct ctl ctl;
+    const float phi[3] = {1.57f, 1.57f, 1.57f};
+    make_ctl(&ctl, &cfg, &act, phi);
+    struct ctl_outputs out;
+    struct ctl_command cmd = {0};
+    const float bad[5] = {NAN, -NAN, INFINITY, -INFINITY, -0.0f};
+    uint32_t seq = 1;
+    for (int field = 0; field < 3; field++) {
+        for (int k = 0; k < 5; k++) {
+            cmd.seq = seq++;
+            cmd.kind = CTL_CMD_TRAJECTORY;
+            cmd.trajectory = TRAJECTORY_ELLIPSE;
+            cmd.semi_x_m = field == 0 ? bad[k] : 0.1f;
+            cmd.semi_y_m = field == 1 ? bad[k] : 50.0f;
+            cmd.period_s = field == 2 ? bad[k] : 3600.0f;
+            step_with(&ctl, &cmd, &out);
+            assert_int_equal(out.command_status, CTL_COMMAND_REJECTED_VALUE);
+            cmd.seq = seq++;
+            cmd.kind = CTL_CMD_VELOCITY;
+            memset(cmd.velocity, 0, sizeof(cmd.velocity));
+            cmd.velocity[field] = bad[k];
+            step_with(&ctl, &cmd, &out);
+            assert_int_equal(out.command_status,
+                             k == 4 ? CTL_COMMAND_ACCEPTED : CTL_COMMAND_REJECTED_VALUE);
+            cmd.seq = seq++;
+            cmd.kind = CTL_CMD_STOP;
+            for (int n = 0; n < 3 && out.mode != CTL_MODE_HOLD; n++) {
+                step_with(&ctl, &cmd, &out);
+            }
+            cmd.seq = seq++;
+            cmd.kind = CTL_CMD_IDLE;
+            step_with(&ctl, &cmd, &out);
+        }
+    }
+    /* The bounds themselves are taken: +-vel_max and the path's limits. */
+    cmd.seq = seq++;
+    cmd.kind = CTL_CMD_VELOCITY;
+    cmd.velocity[0] = -cfg.velocity_limits.vel_max[0];
+    cmd.velocity[1] = cfg.velocity_limits.vel_max[1];
+    cmd.velocity[2] = -cfg.velocity_limits.vel_max[2];
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_ACCEPTED);
+    cmd.seq = seq++;
+    cmd.kind = CTL_CMD_IDLE;
+    step_with(&ctl, &cmd, &out);
+    /* A path from a turned start: its frame is the estimator's sin/cos, as prepare gives. */
+    ctl.est.pose[2] = -2.5f;
+    cmd.seq = seq++;
+    cmd.kind = CTL_CMD_TRAJECTORY;
+    cmd.semi_x_m = 0.1f;
+    cmd.semi_y_m = 50.0f;
+    cmd.period_s = 3600.0f;
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.command_status, CTL_COMMAND_ACCEPTED);
+    assert_int_equal(out.mode, CTL_MODE_TRAJECTORY);
+    struct trajectory_path path = ctl.path;
+    trajectory_prepare(&path);
+    assert_memory_equal(&path, &ctl.path, sizeof(path));
+    assert_float_equal(ctl.path.start[2], -2.5f, 0.0f);
 }
 
 static void unhomed_robot_refuses_to_move(void **state)
@@ -468,6 +567,79 @@ static void saturated_command_keeps_its_direction(void **state)
     assert_true(out.telemetry.force[1] > 0.0f);
 }
 
+/* The wrapped difference a - b in (-pi, pi]. */
+static double angle_diff(double a, double b)
+{
+    return remainder(a - b, 2.0 * M_PI);
+}
+
+static void reference_heading_stays_wrapped_as_the_estimators(void **state)
+{
+    (void)state;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    static struct ctl_config cfg;
+    struct ctl ctl;
+    const float phi[3] = {1.57f, 1.57f, 1.57f};
+    make_ctl(&ctl, &cfg, &act, phi);
+    struct ctl_outputs out;
+    struct ctl_command cmd = {0};
+    /* A velocity setpoint turning at 2 rad/s from just below pi: across pi. */
+    cmd.seq = 1;
+    cmd.kind = CTL_CMD_VELOCITY;
+    cmd.velocity[2] = 2.0f;
+    for (int k = 0; k < 600; k++) {
+        step_with(&ctl, &cmd, &out);
+    }
+    assert_int_equal(out.mode, CTL_MODE_VELOCITY);
+    ctl.ref_pose[2] = 3.1f;
+    double before = 3.1, turned = 0.0;
+    for (int k = 0; k < 100; k++) {
+        step_with(&ctl, &cmd, &out);
+        const double h = (double)ctl.ref.pose[2];
+        assert_true(h >= -M_PI && h < M_PI);
+        turned += angle_diff(h, before);
+        assert_true(fabs(angle_diff(h, before) - 1e-3 * (double)ctl.velocity.vel[2]) < 1e-6);
+        before = h;
+    }
+    assert_true(turned > 0.15 && ctl.ref.pose[2] < 0.0f); /* crossed */
+    /* A lap of a path: start + s up to start + 2 pi, kept in [-pi, pi), ends at the
+     * start. No feedback: the robot stands, so only the feedforward's small
+     * torques, which keep the monitor content. */
+    make_ctl(&ctl, &cfg, &act, phi);
+    for (int a = 0; a < 3; a++) {
+        cfg.gains.kp_1_s2[a] = 0.0f;
+        cfg.gains.kv_1_s[a] = 0.0f;
+    }
+    ctl.est.pose[2] = 0.5f;
+    cmd.seq = 2;
+    cmd.kind = CTL_CMD_TRAJECTORY;
+    cmd.trajectory = TRAJECTORY_CIRCLE;
+    cmd.semi_x_m = cmd.semi_y_m = 0.1f;
+    cmd.period_s = 30.0f;
+    struct trajectory_path path;
+    const float start[3] = {0.0f, 0.0f, 0.5f};
+    trajectory_paper(&path, TRAJECTORY_CIRCLE, start);
+    path.semi_x_m = path.semi_y_m = 0.1f;
+    path.period_s = 30.0f;
+    trajectory_prepare(&path);
+    bool wrapped = false;
+    for (int k = 1; k <= 30000; k++) {
+        ctl.est.pose[2] = 0.5f; /* the robot stands; the estimate is where it started */
+        step_with(&ctl, &cmd, &out);
+        const double h = (double)ctl.ref.pose[2];
+        assert_true(h >= -M_PI && h < M_PI);
+        struct trajectory_point p;
+        trajectory_eval(&path, 1e-3f * (float)k, &p);
+        assert_true(fabs(angle_diff(h, (double)p.pose[2])) < 1e-5);
+        wrapped = wrapped || h < 0.0;
+    }
+    assert_true(wrapped);
+    step_with(&ctl, &cmd, &out);
+    assert_int_equal(out.mode, CTL_MODE_HOLD);
+    assert_float_equal(ctl.ref_pose[2], 0.5f, 1e-5f);
+}
+
 /* Torques of 20 steps accelerating from rest, with one null-space choice. */
 static void accelerate(float d_m, bool least_force, float tau[4], float force[3])
 {
@@ -535,11 +707,14 @@ int main(void)
         cmocka_unit_test(trajectory_is_the_papers_quintic_from_rest_to_rest),
         cmocka_unit_test(trajectory_derivatives_match_central_differences),
         cmocka_unit_test(velocity_setpoint_respects_acceleration_and_jerk_limits),
+        cmocka_unit_test(velocity_generator_reports_settled_exactly_when_at_rest_on_its_goal),
         cmocka_unit_test(motor_model_inverts_the_dc_motor_equation),
         cmocka_unit_test(out_of_range_commands_are_rejected_and_change_nothing),
+        cmocka_unit_test(command_checks_refuse_nan_and_infinity_and_take_the_bounds),
         cmocka_unit_test(unhomed_robot_refuses_to_move),
         cmocka_unit_test(homing_that_never_sees_an_index_times_out_with_motors_off),
         cmocka_unit_test(saturated_command_keeps_its_direction),
+        cmocka_unit_test(reference_heading_stays_wrapped_as_the_estimators),
         cmocka_unit_test(least_floor_force_lowers_the_floor_forces_for_the_same_force),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
