@@ -183,9 +183,23 @@ float fmath_wrap_pi_outside(float angle_rad);
 
 static inline float fmath_wrap_pi(float angle_rad)
 {
-    /* The float pi, 0x1.921fb6p+1. */
-    if (angle_rad >= -3.141592741e+0f && angle_rad < 3.141592741e+0f) {
+    /* The float pi, 0x1.921fb6p+1; 2 pi as the float 0x1.921fb6p+2 and its remainder. */
+    const float pi_f = 3.141592741e+0f;
+    const float two_pi_hi = 6.283185482e+0f;
+    const float two_pi_lo = -1.748455531e-7f;
+    if (angle_rad >= -pi_f && angle_rad < pi_f) {
         return angle_rad;
+    }
+    /* One turn off (a difference or a sum of two wrapped angles): x - 2 pi_hi is
+     * exact there (Sterbenz), so one rounding; the rare edge goes the long way. */
+    float r = angle_rad;
+    if (angle_rad >= pi_f && angle_rad < 3.0f * pi_f) {
+        r = (angle_rad - two_pi_hi) - two_pi_lo;
+    } else if (angle_rad < -pi_f && angle_rad >= -3.0f * pi_f) {
+        r = (angle_rad + two_pi_hi) + two_pi_lo;
+    }
+    if (r >= -pi_f && r < pi_f) {
+        return r;
     }
     return fmath_wrap_pi_outside(angle_rad);
 }
