@@ -33,6 +33,11 @@ void trajectory_prepare_sincos(struct trajectory_path *path, float start_sin, fl
 {
     path->start_sin = start_sin;
     path->start_cos = start_cos;
+    /* The path's axes in the world: A along the start heading, B across it. */
+    path->axis_a_m[0] = path->semi_x_m * start_cos;
+    path->axis_a_m[1] = path->semi_x_m * start_sin;
+    path->axis_b_m[0] = -path->semi_y_m * start_sin;
+    path->axis_b_m[1] = path->semi_y_m * start_cos;
 }
 
 void trajectory_eval(const struct trajectory_path *path, float tau_s,
@@ -49,26 +54,23 @@ void trajectory_eval(const struct trajectory_path *path, float tau_s,
 
     float sin_s, cos_s;
     fmath_sincosf_near(s, &sin_s, &cos_s);
-    const float a = path->semi_x_m;
-    const float b = path->semi_y_m;
-    /* Path in the start frame and its first two derivatives in s. */
-    const float p[2] = {a * (cos_s - 1.0f), b * sin_s};
-    const float dp[2] = {-a * sin_s, b * cos_s};
-    const float ddp[2] = {-a * cos_s, -b * sin_s};
-    const float v[2] = {dp[0] * s_dot, dp[1] * s_dot};
-    const float acc[2] = {ddp[0] * s_dot * s_dot + dp[0] * s_ddot,
-                          ddp[1] * s_dot * s_dot + dp[1] * s_ddot};
-
-    const float sin_b = path->start_sin;
-    const float cos_b = path->start_cos;
-    point->pose[0] = path->start[0] + cos_b * p[0] - sin_b * p[1];
-    point->pose[1] = path->start[1] + sin_b * p[0] + cos_b * p[1];
+    /*
+     * In the world, with the axes a and b of trajectory_prepare():
+     * p = start + a (cos s - 1) + b sin s, dp/ds = -a sin s + b cos s = d1,
+     * d2p/ds2 = -(a cos s + b sin s) = d2, so p = start - a - d2.
+     */
+    const float *ax = path->axis_a_m;
+    const float *bx = path->axis_b_m;
+    const float d1[2] = {bx[0] * cos_s - ax[0] * sin_s, bx[1] * cos_s - ax[1] * sin_s};
+    const float d2[2] = {-(ax[0] * cos_s + bx[0] * sin_s), -(ax[1] * cos_s + bx[1] * sin_s)};
+    const float s_dot2 = s_dot * s_dot;
+    for (int k = 0; k < 2; k++) {
+        point->pose[k] = (path->start[k] - ax[k]) - d2[k];
+        point->vel[k] = d1[k] * s_dot;
+        point->accel[k] = d2[k] * s_dot2 + d1[k] * s_ddot;
+    }
     point->pose[2] = path->start[2] + s;
-    point->vel[0] = cos_b * v[0] - sin_b * v[1];
-    point->vel[1] = sin_b * v[0] + cos_b * v[1];
     point->vel[2] = s_dot;
-    point->accel[0] = cos_b * acc[0] - sin_b * acc[1];
-    point->accel[1] = sin_b * acc[0] + cos_b * acc[1];
     point->accel[2] = s_ddot;
 }
 

@@ -28,7 +28,8 @@ struct trajectory_path {
     float semi_y_m; /**< R for the circle, B for the ellipse */
     float period_s; /**< duration of the lap */
     float start[3]; /**< world pose at s = 0 (the path is rotated with the start heading) */
-    float start_sin, start_cos; /**< of start[2], set by trajectory_prepare() */
+    float start_sin, start_cos;     /**< of start[2], set by trajectory_prepare() */
+    float axis_a_m[2], axis_b_m[2]; /**< the semi-axes in the world (trajectory_prepare()) */
 };
 
 /**
