@@ -238,6 +238,43 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
     }
 }
 
+/*
+ * The grams of the chains @p use_chain: the sums of all three less the
+ * left-out chains' own terms (homing leaves out one). Out of line: inlined,
+ * the compiler would keep every chain's products of the build for it.
+ */
+static __attribute__((noinline)) void grams_without(const struct kin_geometry *geom,
+                                                    const bool use_chain[ROBOT_NCHAIN],
+                                                    struct kin_grams *used)
+{
+    const struct kin_grams *g = &geom->all;
+    for (int k = 0; k < SYM3_N; k++) {
+        used->eta[k] = g->eta[k];
+        used->theta[k] = g->theta[k];
+        used->phi[k] = g->phi[k];
+    }
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        if (!use_chain[i]) {
+            struct kin_grams chain;
+            chain_grams(geom->g_eta[i], geom->g_theta[i], &chain);
+            for (int k = 0; k < SYM3_N; k++) {
+                used->eta[k] -= chain.eta[k];
+                used->theta[k] -= chain.theta[k];
+                used->phi[k] -= chain.phi[k];
+            }
+        }
+    }
+}
+
+/* The normal matrix r^2 theta + (w d)^2 phi of the grams @p g. */
+static inline void normal_of(const struct kin_grams *g, float wheel_sq, float steer_sq,
+                             float normal[SYM3_N])
+{
+    for (int k = 0; k < SYM3_N; k++) {
+        normal[k] = wheel_sq * g->theta[k] + steer_sq * g->phi[k];
+    }
+}
+
 bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *geom,
                     float steer_weight, const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls)
 {
@@ -246,41 +283,21 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
      * (d phi_dot = d w - n . v_A), so the normal matrix is a weighted sum of
      * the geometry's outer products; it depends on phi only.
      */
-    const struct kin_grams *g = &geom->all;
-    struct kin_grams used;
-    ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
-    if (!ls->all_chains) {
-        /*
-         * A chain left out (its steering angle unknown) contributes nothing:
-         * the sums of all three less its own terms (homing leaves out one).
-         */
-        for (int k = 0; k < SYM3_N; k++) {
-            used.eta[k] = g->eta[k];
-            used.theta[k] = g->theta[k];
-            used.phi[k] = g->phi[k];
-        }
-        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-            if (!use_chain[i]) {
-                struct kin_grams chain;
-                chain_grams(geom->g_eta[i], geom->g_theta[i], &chain);
-                for (int k = 0; k < SYM3_N; k++) {
-                    used.eta[k] -= chain.eta[k];
-                    used.theta[k] -= chain.theta[k];
-                    used.phi[k] -= chain.phi[k];
-                }
-            }
-        }
-        g = &used;
-    }
     const float weighted_d = steer_weight * model->d_m;
     const float wheel_sq = model->r_m * model->r_m;
     const float steer_sq = weighted_d * weighted_d;
     ls->geom = geom;
     ls->wheel_sq_m2 = wheel_sq;
     ls->steer_sq_m2 = steer_sq;
+    ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
     float normal[SYM3_N];
-    for (int k = 0; k < SYM3_N; k++) {
-        normal[k] = wheel_sq * g->theta[k] + steer_sq * g->phi[k];
+    if (ls->all_chains) {
+        normal_of(&geom->all, wheel_sq, steer_sq, normal);
+    } else {
+        /* A chain left out (its steering angle unknown) contributes nothing. */
+        struct kin_grams used;
+        grams_without(geom, use_chain, &used);
+        normal_of(&used, wheel_sq, steer_sq, normal);
     }
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         ls->use_chain[i] = use_chain == NULL || use_chain[i];
