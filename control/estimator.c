@@ -138,9 +138,9 @@ static void steer_trig(struct kin_trig *trig, const struct estimator_config *con
     const struct estimator_trig_table *t = &config->steer_trig;
     if (t->counts_per_rev != 0) {
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-            /* Locals: a store to @p trig might alias the table, forcing reloads. */
             const float *a = t->coarse[(uint32_t)count[i] / ESTIMATOR_TRIG_FINE];
             const float *b = t->fine[(uint32_t)count[i] % ESTIMATOR_TRIG_FINE];
+            /* Locals: a store to @p trig might alias the table, forcing reloads. */
             const float sa = a[0], ca = a[1], sb = b[0], cb = b[1];
             trig->sin_phi[i] = sa * cb + ca * sb;
             trig->cos_phi[i] = ca * cb - sa * sb;
@@ -275,14 +275,8 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         est->steer_count[i] = steer_count_of(est, config, i);
     }
-    /* A local copy: the geometry reads the values in registers, not back from est->trig. */
-    struct kin_trig trig;
-    steer_trig(&trig, config, est);
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        est->trig.sin_phi[i] = trig.sin_phi[i];
-        est->trig.cos_phi[i] = trig.cos_phi[i];
-    }
-    kin_geometry_build(model, &trig, &est->geom);
+    steer_trig(&est->trig, config, est);
+    kin_geometry_build(model, &est->trig, &est->geom);
 
     struct kin_ls ls;
     /*

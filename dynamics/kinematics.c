@@ -290,19 +290,21 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     ls->wheel_sq_m2 = wheel_sq;
     ls->steer_sq_m2 = steer_sq;
     ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        ls->use_chain[i] = use_chain == NULL || use_chain[i];
+    }
+    /* One inverse on each path: merged, the normal matrix would go through memory. */
     float normal[SYM3_N];
     if (ls->all_chains) {
         normal_of(&geom->all, wheel_sq, steer_sq, normal);
+        ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     } else {
         /* A chain left out (its steering angle unknown) contributes nothing. */
         struct kin_grams used;
         grams_without(geom, use_chain, &used);
         normal_of(&used, wheel_sq, steer_sq, normal);
+        ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     }
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        ls->use_chain[i] = use_chain == NULL || use_chain[i];
-    }
-    ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     return ls->ok;
 }
 
