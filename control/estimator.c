@@ -304,11 +304,11 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         fmath_accumulate(&est->pose[0], &est->pose_carry[0], c * disp[0] - s * disp[1]);
         fmath_accumulate(&est->pose[1], &est->pose_carry[1], s * disp[0] + c * disp[1]);
         fmath_accumulate(&est->pose[2], &est->pose_carry[2], disp[2]);
-        const float wrapped = fmath_wrap_pi(est->pose[2]);
-        if (wrapped != est->pose[2]) {
-            /* A whole turn is removed; the compensation stays with the fraction. */
-            est->pose[2] = wrapped;
-        }
+        /*
+         * A whole turn is removed; the compensation stays with the fraction.
+         * Stored unconditionally: in range, the wrap returns its argument.
+         */
+        est->pose[2] = fmath_wrap_pi(est->pose[2]);
         fmath_sincosf_near(est->pose[2], &est->sin_heading, &est->cos_heading);
     } else {
         est->valid = false;

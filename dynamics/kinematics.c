@@ -388,7 +388,10 @@ static inline void ls_residual(const struct kin_ls *ls, const float theta_dot_ra
         const bool used = ls->use_chain[i];
         const float e_wheel = theta_dot_rad_s[i] - (used ? theta_fit : 0.0f);
         const float e_steer = phi_dot_rad_s[i] - (used ? phi_fit : 0.0f);
-        sum_sq += ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
+        const float term =
+            ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
+        /* The sum starts at the first term: 0 + term, exact for term >= 0 (or NaN). */
+        sum_sq = i == 0u ? term : sum_sq + term;
         fit[i][KIN_ETA] = ok ? eta_dot : 0.0f; /* not the rows times zero: NaN rows stay NaN */
         fit[i][KIN_THETA] = ok ? theta_fit : 0.0f;
         fit[i][KIN_PHI] = ok ? phi_fit : 0.0f;
@@ -508,7 +511,10 @@ bool kin_ls_solve_pair(const struct kin_ls *restrict ls,
         const float phi_fit = x[2] - eta_dot;
         const float e_wheel = rates_rad_s[2u * i] - theta_fit;
         const float e_steer = rates_rad_s[2u * i + 1u] - phi_fit;
-        sum_sq += ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
+        const float term =
+            ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
+        /* The sum starts at the first term: 0 + term, exact for term >= 0 (or NaN). */
+        sum_sq = i == 0u ? term : sum_sq + term;
         rates[i][KIN_ETA] = eta_dot;
         rates[i][KIN_THETA] = theta_fit;
         rates[i][KIN_PHI] = phi_fit;
