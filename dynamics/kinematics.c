@@ -266,12 +266,11 @@ static __attribute__((noinline)) void grams_without(const struct kin_geometry *g
     }
 }
 
-/* The normal matrix r^2 theta + (w d)^2 phi of the grams @p g. */
-static inline void normal_of(const struct kin_grams *g, float wheel_sq, float steer_sq,
-                             float normal[SYM3_N])
+/* The normal matrix over r^2, theta + (w d / r)^2 phi, of the grams @p g. */
+static inline void normal_of(const struct kin_grams *g, float steer_ratio_sq, float normal[SYM3_N])
 {
     for (int k = 0; k < SYM3_N; k++) {
-        normal[k] = wheel_sq * g->theta[k] + steer_sq * g->phi[k];
+        normal[k] = g->theta[k] + steer_ratio_sq * g->phi[k];
     }
 }
 
@@ -281,14 +280,16 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     /*
      * Rows r g_theta (r theta_dot = e . v_A) and steer_weight d g_phi
      * (d phi_dot = d w - n . v_A), so the normal matrix is a weighted sum of
-     * the geometry's outer products; it depends on phi only.
+     * the geometry's outer products; it depends on phi only. Over r^2, the
+     * theta terms have no factor (kin_ls::normal_inv).
      */
     const float weighted_d = steer_weight * model->d_m;
-    const float wheel_sq = model->r_m * model->r_m;
-    const float steer_sq = weighted_d * weighted_d;
+    const float weighted_ratio = steer_weight * model->d_over_r;
+    const float steer_ratio_sq = weighted_ratio * weighted_ratio;
     ls->geom = geom;
-    ls->wheel_sq_m2 = wheel_sq;
-    ls->steer_sq_m2 = steer_sq;
+    ls->wheel_sq_m2 = model->r_m * model->r_m;
+    ls->steer_sq_m2 = weighted_d * weighted_d;
+    ls->steer_ratio_sq = steer_ratio_sq;
     ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         ls->use_chain[i] = use_chain == NULL || use_chain[i];
@@ -296,27 +297,29 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     /* One inverse on each path: merged, the normal matrix would go through memory. */
     float normal[SYM3_N];
     if (ls->all_chains) {
-        normal_of(&geom->all, wheel_sq, steer_sq, normal);
+        normal_of(&geom->all, steer_ratio_sq, normal);
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     } else {
         /* A chain left out (its steering angle unknown) contributes nothing. */
         struct kin_grams used;
         grams_without(geom, use_chain, &used);
-        normal_of(&used, wheel_sq, steer_sq, normal);
+        normal_of(&used, steer_ratio_sq, normal);
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     }
     return ls->ok;
 }
 
-/* rhs = sum r g_theta (r theta_dot) + w d g_phi (w d phi_dot), g_phi = e_z - g_eta */
+/*
+ * rhs = sum r g_theta (r theta_dot) + w d g_phi (w d phi_dot), g_phi = e_z - g_eta,
+ * over r^2 as the normal matrix (kin_ls::normal_inv)
+ */
 static inline void ls_rhs(const struct kin_ls *ls, const float eta[3], const float theta[3],
                           float theta_dot, float phi_dot, float rhs[3])
 {
-    const float wheel = ls->wheel_sq_m2 * theta_dot;
-    const float steer = ls->steer_sq_m2 * phi_dot;
-    rhs[0] += theta[0] * wheel - eta[0] * steer;
-    rhs[1] += theta[1] * wheel - eta[1] * steer;
-    rhs[2] += theta[2] * wheel + (1.0f - eta[2]) * steer;
+    const float steer = ls->steer_ratio_sq * phi_dot;
+    rhs[0] += theta[0] * theta_dot - eta[0] * steer;
+    rhs[1] += theta[1] * theta_dot - eta[1] * steer;
+    rhs[2] += theta[2] * theta_dot + (1.0f - eta[2]) * steer;
 }
 
 /*
@@ -330,11 +333,10 @@ static inline void ls_rhs_term(const struct kin_ls *ls, const struct kin_geometr
 {
     const float *eta = geom->g_eta[i];
     const float *theta = geom->g_theta[i];
-    const float wheel = ls->wheel_sq_m2 * theta_dot;
-    const float steer = ls->steer_sq_m2 * phi_dot;
-    t[0] = theta[0] * wheel - eta[0] * steer;
-    t[1] = theta[1] * wheel - eta[1] * steer;
-    t[2] = theta[2] * wheel + (1.0f - eta[2]) * steer;
+    const float steer = ls->steer_ratio_sq * phi_dot;
+    t[0] = theta[0] * theta_dot - eta[0] * steer;
+    t[1] = theta[1] * theta_dot - eta[1] * steer;
+    t[2] = theta[2] * theta_dot + (1.0f - eta[2]) * steer;
 }
 
 static inline void ls_rhs_all(const struct kin_ls *ls, const struct kin_geometry *geom,
@@ -388,8 +390,8 @@ static inline void ls_residual(const struct kin_ls *ls, const float theta_dot_ra
         const bool used = ls->use_chain[i];
         const float e_wheel = theta_dot_rad_s[i] - (used ? theta_fit : 0.0f);
         const float e_steer = phi_dot_rad_s[i] - (used ? phi_fit : 0.0f);
-        const float term =
-            ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
+        /* Over r^2: the sum times r^2 is r^2 e_wheel^2 + (w d)^2 e_steer^2. */
+        const float term = e_wheel * e_wheel + ls->steer_ratio_sq * (e_steer * e_steer);
         /* The sum starts at the first term: 0 + term, exact for term >= 0 (or NaN). */
         sum_sq = i == 0u ? term : sum_sq + term;
         fit[i][KIN_ETA] = ok ? eta_dot : 0.0f; /* not the rows times zero: NaN rows stay NaN */
@@ -397,7 +399,7 @@ static inline void ls_residual(const struct kin_ls *ls, const float theta_dot_ra
         fit[i][KIN_PHI] = ok ? phi_fit : 0.0f;
     }
     if (residual_m_s != NULL) {
-        *residual_m_s = ok ? fmath_sqrtf(sum_sq) : 0.0f;
+        *residual_m_s = ok ? fmath_sqrtf(ls->wheel_sq_m2 * sum_sq) : 0.0f;
     }
     if (rates != NULL) {
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
@@ -511,15 +513,15 @@ bool kin_ls_solve_pair(const struct kin_ls *restrict ls,
         const float phi_fit = x[2] - eta_dot;
         const float e_wheel = rates_rad_s[2u * i] - theta_fit;
         const float e_steer = rates_rad_s[2u * i + 1u] - phi_fit;
-        const float term =
-            ls->wheel_sq_m2 * (e_wheel * e_wheel) + ls->steer_sq_m2 * (e_steer * e_steer);
+        /* Over r^2: the sum times r^2 is r^2 e_wheel^2 + (w d)^2 e_steer^2. */
+        const float term = e_wheel * e_wheel + ls->steer_ratio_sq * (e_steer * e_steer);
         /* The sum starts at the first term: 0 + term, exact for term >= 0 (or NaN). */
         sum_sq = i == 0u ? term : sum_sq + term;
         rates[i][KIN_ETA] = eta_dot;
         rates[i][KIN_THETA] = theta_fit;
         rates[i][KIN_PHI] = phi_fit;
     }
-    *residual_m_s = fmath_sqrtf(sum_sq);
+    *residual_m_s = fmath_sqrtf(ls->wheel_sq_m2 * sum_sq);
     for (int a = 0; a < 3; a++) {
         nu[a] = x[a];
     }

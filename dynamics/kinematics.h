@@ -156,8 +156,13 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
  */
 struct kin_ls {
     const struct kin_geometry *geom; /**< the rows; must outlive the fit */
+    /**
+     * The inverse of the normal matrix over r^2, sum g_theta g_theta^T +
+     * steer_ratio_sq sum g_phi g_phi^T: the solves then need no r^2 factor.
+     */
     float normal_inv[SYM3_N];
     float wheel_sq_m2, steer_sq_m2; /**< r^2 and (steer_weight d)^2 */
+    float steer_ratio_sq;           /**< (steer_weight d / r)^2 */
     bool use_chain[ROBOT_NCHAIN];
     bool all_chains; /**< every use_chain true: the solves take their branch-free path */
     bool ok;         /**< false: the normal matrix was not invertible (non-finite phi) */
