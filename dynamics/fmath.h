@@ -137,7 +137,7 @@ static inline void fmath_turn_small(float sin_a, float cos_a, float h_rad, float
                                     float *cos_out)
 {
     float sh, ch;
-    if (h_rad >= -0.01f && h_rad <= 0.01f) {
+    if (fmath_absf(h_rad) <= 0.01f) { /* one test; a NaN fails it */
         const float h2 = h_rad * h_rad;
         ch = 1.0f - 0.5f * h2;
         sh = h_rad - h_rad * h2 * (1.0f / 6.0f);
