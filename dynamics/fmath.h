@@ -187,7 +187,8 @@ static inline float fmath_wrap_pi(float angle_rad)
     const float pi_f = 3.141592741e+0f;
     const float two_pi_hi = 6.283185482e+0f;
     const float two_pi_lo = -1.748455531e-7f;
-    if (angle_rad >= -pi_f && angle_rad < pi_f) {
+    /* One test; -pi (and NaN) go on, -pi to come out unchanged below. */
+    if (fmath_absf(angle_rad) < pi_f) {
         return angle_rad;
     }
     /* One turn off (a difference or a sum of two wrapped angles): x - 2 pi_hi is
