@@ -68,14 +68,17 @@ static void chain_rows(const struct robot_model *model, const struct kin_trig *t
     const float ay = model->anchor_y_m[chain];
     const float inv_d = model->inv_d_1_m;
     const float inv_r = model->inv_r_1_m;
-    /* eta_dot = n . v_A / d */
+    /*
+     * eta_dot = n . v_A / d and theta_dot = e . v_A / r; v_A = (vx - w ay,
+     * vy + w ax), so each row's w entry is ax times its vy entry less ay
+     * times its vx entry.
+     */
     eta[0] = -s * inv_d;
     eta[1] = -c * inv_d;
-    eta[2] = (s * ay - c * ax) * inv_d;
-    /* theta_dot = e . v_A / r */
+    eta[2] = eta[1] * ax - eta[0] * ay;
     theta[0] = c * inv_r;
     theta[1] = -s * inv_r;
-    theta[2] = -(c * ay + s * ax) * inv_r;
+    theta[2] = theta[1] * ax - theta[0] * ay;
 }
 
 /* phi_dot = w - eta_dot */
