@@ -151,6 +151,18 @@ static inline void grams_add(struct kin_grams *sum, const struct kin_grams *g)
     }
 }
 
+/*
+ * The theta sums' entries 00, 01 and 11 from the eta sums' 11, 01 and 00
+ * times @p rows_sq = (d/r)^2, in place of the sums of the chains' own
+ * products (which the compiler then drops as unused).
+ */
+static inline void theta_xy_from_eta(float rows_sq, struct kin_grams *sum)
+{
+    sum->theta[SYM3_00] = rows_sq * sum->eta[SYM3_11];
+    sum->theta[SYM3_01] = -(rows_sq * sum->eta[SYM3_01]);
+    sum->theta[SYM3_11] = rows_sq * sum->eta[SYM3_00];
+}
+
 void kin_geometry_build(const struct robot_model *model, const struct kin_trig *trig,
                         struct kin_geometry *geom)
 {
@@ -158,16 +170,20 @@ void kin_geometry_build(const struct robot_model *model, const struct kin_trig *
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         chain_rows(model, trig, i, eta[i], theta[i]);
     }
+    /* (d/r)^2: theta_0 = -(d/r) eta_1 and theta_1 = (d/r) eta_0 (chain_rows()) */
+    const float rows_sq = model->d_over_r * model->d_over_r;
     struct kin_grams sum, g;
     chain_grams(eta[0], theta[0], &sum);
     chain_grams(eta[1], theta[1], &g);
     grams_add(&sum, &g);
+    theta_xy_from_eta(rows_sq, &sum);
     /* G_a^T G_a: the theta and phi rows of the two driven chains */
     for (int k = 0; k < SYM3_N; k++) {
         geom->driven_gram[k] = sum.theta[k] + sum.phi[k];
     }
     chain_grams(eta[2], theta[2], &g);
     grams_add(&sum, &g);
+    theta_xy_from_eta(rows_sq, &sum);
     /* Element by element: a struct copy would be a call to memcpy. */
     for (int k = 0; k < SYM3_N; k++) {
         geom->all.eta[k] = sum.eta[k];
