@@ -5,6 +5,7 @@
 #define OMNICASTER_MAT3_H
 
 #include <stdbool.h>
+#include <stdint.h>
 
 /** A symmetric 3x3 matrix stored as its upper triangle, in this order. */
 enum mat3_sym_entry { SYM3_00 = 0, SYM3_01, SYM3_02, SYM3_11, SYM3_12, SYM3_22, SYM3_N };
@@ -26,8 +27,16 @@ static inline bool sym3_inverse_inline(const float a[SYM3_N], float inv[SYM3_N])
     const float c01 = a[SYM3_02] * a[SYM3_12] - a[SYM3_01] * a[SYM3_22];
     const float c02 = a[SYM3_01] * a[SYM3_12] - a[SYM3_02] * a[SYM3_11];
     const float det = a[SYM3_00] * c00 + a[SYM3_01] * c01 + a[SYM3_02] * c02;
-    /* Not positive, or infinite (a NaN fails the first test). */
-    if (!(det > 0.0f) || !(det <= 3.402823466e+38f)) {
+    /*
+     * Positive and finite: the bits 0x00000001 .. 0x7F7FFFFF, one unsigned
+     * test of bits - 1 (zero, -0, negatives, infinities and NaNs fail it).
+     */
+    union {
+        float f;
+        uint32_t u;
+    } bits; /* C11 defines reading the other member (6.5.2.3, footnote 95) */
+    bits.f = det;
+    if (bits.u - 1u >= 0x7F7FFFFFu) {
         return false;
     }
     const float c11 = a[SYM3_00] * a[SYM3_22] - a[SYM3_02] * a[SYM3_02];
