@@ -242,8 +242,9 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
                                                          &ctl->config->velocity_limits, dt_s);
     const float *v = ctl->velocity.vel;
     const float *a = ctl->velocity.accel;
-    /* The new heading first: its sin/cos turned back by half the step give the midpoint's. */
-    fmath_accumulate(&ctl->ref_pose[2], &ctl->ref_pose_carry[2], dt_s * v[2]);
+    /* The new heading first: the world velocity turned back by half the step is the midpoint's. */
+    const float turn = dt_s * v[2];
+    fmath_accumulate(&ctl->ref_pose[2], &ctl->ref_pose_carry[2], turn);
     /*
      * Kept in [-pi, pi) as the estimator's heading, so that the law's heading
      * error stays on fmath_wrap_pi()'s fast path: one compare a step. A step
@@ -257,20 +258,32 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
     }
     float s, c;
     fmath_sincosf_near(ctl->ref_pose[2], &s, &c);
-    float s_mid, c_mid;
-    fmath_turn_small(s, c, -0.5f * dt_s * v[2], &s_mid, &c_mid);
-    fmath_accumulate(&ctl->ref_pose[0], &ctl->ref_pose_carry[0],
-                     dt_s * (c_mid * v[0] - s_mid * v[1]));
-    fmath_accumulate(&ctl->ref_pose[1], &ctl->ref_pose_carry[1],
-                     dt_s * (s_mid * v[0] + c_mid * v[1]));
-    /* World acceleration of a body-frame velocity: R (a + w x v). */
+    /* World velocity and acceleration of a body-frame velocity: R v, R (a + w x v). */
+    const float vx = c * v[0] - s * v[1];
+    const float vy = s * v[0] + c * v[1];
     const float ax = a[0] - v[2] * v[1];
     const float ay = a[1] + v[2] * v[0];
+    /*
+     * The step's displacement: the velocity at the midpoint heading, R(-h) R v
+     * with h = dt w / 2 (planar turns commute). For |h| <= 2e-3, sin h = h
+     * within 1.4e-9 |h| and cos h = 1 - h^2/2 within 7e-13: below a float's
+     * rounding; larger h (a long dt) by fmath_sincosf_near().
+     */
+    const float h = -0.5f * turn;
+    float sh, ch;
+    if (fmath_absf(h) <= 2e-3f) {
+        sh = h;
+        ch = 1.0f - 0.5f * (h * h);
+    } else {
+        fmath_sincosf_near(h, &sh, &ch);
+    }
+    fmath_accumulate(&ctl->ref_pose[0], &ctl->ref_pose_carry[0], dt_s * (ch * vx - sh * vy));
+    fmath_accumulate(&ctl->ref_pose[1], &ctl->ref_pose_carry[1], dt_s * (sh * vx + ch * vy));
     for (int k = 0; k < 3; k++) {
         ctl->ref.pose[k] = ctl->ref_pose[k];
     }
-    ctl->ref.vel[0] = c * v[0] - s * v[1];
-    ctl->ref.vel[1] = s * v[0] + c * v[1];
+    ctl->ref.vel[0] = vx;
+    ctl->ref.vel[1] = vy;
     ctl->ref.vel[2] = v[2];
     ctl->ref.accel[0] = c * ax - s * ay;
     ctl->ref.accel[1] = s * ax + c * ay;
