@@ -266,8 +266,9 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
     /*
      * The step's displacement: the velocity at the midpoint heading, R(-h) R v
      * with h = dt w / 2 (planar turns commute). For |h| <= 2e-3, sin h = h
-     * within 1.4e-9 |h| and cos h = 1 - h^2/2 within 7e-13: below a float's
-     * rounding; larger h (a long dt) by fmath_sincosf_near().
+     * within h^3/6 <= 1.4e-9 and cos h = 1 - h^2/2 within 7e-13 (a direction
+     * off by 1.4e-9 rad at most, 1.4e-12 m a step at 1 m/s and 1 kHz); larger
+     * h (a long dt with a fast turn allowed) by fmath_sincosf_near().
      */
     const float h = -0.5f * turn;
     float sh, ch;

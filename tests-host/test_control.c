@@ -437,7 +437,7 @@ static void command_checks_refuse_nan_and_infinity_and_take_the_bounds(void **st
     step_with(&ctl, &cmd, &out);
     /* A path from a turned start: its frame is the estimator's sin/cos, as prepare gives. */
     ctl.est.pose[2] = -2.5f;
-    cmd.seq = seq++;
+    cmd.seq = seq; /* the last command of the test */
     cmd.kind = CTL_CMD_TRAJECTORY;
     cmd.semi_x_m = 0.1f;
     cmd.semi_y_m = 50.0f;
