@@ -98,11 +98,19 @@ static bool homed(const struct ctl *ctl)
     return (ctl->est.steer_homed[0] & ctl->est.steer_homed[1] & ctl->est.steer_homed[2]) != 0;
 }
 
-/* For finite bounds: a NaN fails both compares and an infinity one of them,
- * so no separate finiteness test is needed. */
+/*
+ * x >= lo && x <= hi for finite bounds 0 < lo <= hi, as one unsigned test of
+ * the bits: positive floats order as their bit patterns, and every negative
+ * (-0 too), infinity and NaN falls outside [bits(lo), bits(hi)], as they fail
+ * the float compares.
+ */
 static bool in_range(float x, float lo, float hi)
 {
-    return x >= lo && x <= hi;
+    uint32_t xb, lob, hib;
+    __builtin_memcpy(&xb, &x, sizeof xb);
+    __builtin_memcpy(&lob, &lo, sizeof lob);
+    __builtin_memcpy(&hib, &hi, sizeof hib);
+    return xb - lob <= hib - lob;
 }
 
 /* A controlled stop: along the path, or the velocity ramped to zero; homing has

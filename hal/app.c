@@ -131,7 +131,7 @@ void app_control_tick(struct app *app)
         const uint8_t kind = app->mailbox.kind;
         /* Motion waits for a clear; a clear waits for rest and a released e-stop. */
         const bool refused =
-            (motion_kind(kind) && (faults & APP_FAULTS_NO_MOTION) != 0u) ||
+            ((faults & APP_FAULTS_NO_MOTION) != 0u && motion_kind(kind)) ||
             (kind == CTL_CMD_CLEAR_FAULT && (app->ctl.mode != CTL_MODE_IDLE || hal_estop_active()));
         if (refused) {
             refused_status = CTL_COMMAND_REJECTED_MODE;
