@@ -9,9 +9,9 @@
 set -u
 bin=$1
 elf=$2
-# The budget is 2000 instructions a step; the step costs more today
-# (docs/step-cost.md), so this guards against regressions until it fits.
-budget=${PIL_INSN_BUDGET:-4000}
+# The budget: at most 2000 instructions a step with the default robot
+# (docs/step-cost.md); this run is the circle, the other modes are measured there.
+budget=${PIL_INSN_BUDGET:-2000}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail=0
