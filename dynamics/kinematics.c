@@ -262,26 +262,23 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
  * left-out chains' own terms (homing leaves out one). Out of line: inlined,
  * the compiler would keep every chain's products of the build for it.
  */
-static __attribute__((noinline)) void grams_without(const struct kin_geometry *geom,
-                                                    const bool use_chain[ROBOT_NCHAIN],
-                                                    struct kin_grams *used)
+/*
+ * The normal matrix less chain @p i's own terms, theta theta^T + k phi phi^T
+ * with k = (w d / r)^2: the fit without that chain (homing leaves out one
+ * chain, whose steering angle is not yet known).
+ */
+static __attribute__((noinline)) void normal_less_chain(const struct kin_geometry *geom, unsigned i,
+                                                        float steer_ratio_sq, float normal[SYM3_N])
 {
-    const struct kin_grams *g = &geom->all;
+    const float *th = geom->g_theta[i];
+    const float *et = geom->g_eta[i];
+    const float ph[3] = {-et[0], -et[1], 1.0f - et[2]};
+    static const int entry_a[SYM3_N] = {0, 0, 0, 1, 1, 2};
+    static const int entry_b[SYM3_N] = {0, 1, 2, 1, 2, 2};
     for (int k = 0; k < SYM3_N; k++) {
-        used->eta[k] = g->eta[k];
-        used->theta[k] = g->theta[k];
-        used->phi[k] = g->phi[k];
-    }
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        if (!use_chain[i]) {
-            struct kin_grams chain;
-            chain_grams(geom->g_eta[i], geom->g_theta[i], &chain);
-            for (int k = 0; k < SYM3_N; k++) {
-                used->eta[k] -= chain.eta[k];
-                used->theta[k] -= chain.theta[k];
-                used->phi[k] -= chain.phi[k];
-            }
-        }
+        const int a = entry_a[k];
+        const int b = entry_b[k];
+        normal[k] -= th[a] * th[b] + steer_ratio_sq * (ph[a] * ph[b]);
     }
 }
 
@@ -320,9 +317,12 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     } else {
         /* A chain left out (its steering angle unknown) contributes nothing. */
-        struct kin_grams used;
-        grams_without(geom, use_chain, &used);
-        normal_of(&used, steer_ratio_sq, normal);
+        normal_of(&geom->all, steer_ratio_sq, normal);
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            if (!use_chain[i]) {
+                normal_less_chain(geom, i, steer_ratio_sq, normal);
+            }
+        }
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     }
     return ls->ok;
