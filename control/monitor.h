@@ -160,9 +160,10 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
  * The step's outputs: non-finite values, persistent saturation, and, while
  * the motors run, stuck encoders (against the estimator's chain_rates, the
  * least-squares fit of all six encoders) and stalled motors.
- * @param motors_on    the motors run (not IDLE); the stuck check also needs
- *                     every steering angle homed, the fit's prediction is no
- *                     reference before
+ * @param motors_on    the motors run (not IDLE); the stuck and stall checks
+ *                     both also wait for every steering angle to be homed
+ *                     (for the stuck check the fit's prediction is no
+ *                     reference before)
  * @param torque_nm    the joint torques after limits
  * @param output_sum   the sum of every value the step computed (operational
  *                     force, torques, duties): not finite if any of them is not
