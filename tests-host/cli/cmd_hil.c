@@ -15,7 +15,8 @@
 
 static int usage_error(const char *what)
 {
-    cli_error("hil: %s (usage: hil --qemu ELF|--device DEV --trajectory circle|ellipse --out LOG)",
+    cli_error("hil: %s (usage: hil --qemu ELF|--device DEV --trajectory circle|ellipse|--velocity "
+              "VX,VY,W --out LOG)",
               what);
     return CLI_BAD_INPUT;
 }

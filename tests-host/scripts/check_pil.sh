@@ -97,6 +97,9 @@ for args in "--qemu /nonexistent.elf --trajectory circle --out $tmp/x.oclog" \
     "--qemu README.md --trajectory circle --out $tmp/x.oclog" \
     "--qemu $elf --trajectory square --out $tmp/x.oclog" \
     "--qemu $elf --trajectory circle" \
+    "--qemu $elf --velocity 0.3,x --out $tmp/x.oclog" \
+    "--qemu $elf --trajectory circle --home maybe --out $tmp/x.oclog" \
+    "--qemu $elf --trajectory circle --initial-phi 1,2 --out $tmp/x.oclog" \
     "--device /nonexistent/tty --trajectory circle --out $tmp/x.oclog"; do
     # shellcheck disable=SC2086
     out=$(timeout 60 "$bin" hil $args 2>&1)
