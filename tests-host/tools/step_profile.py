@@ -85,6 +85,28 @@ def main():
     for name, c in byfn.most_common():
         print(f"{c / n:8.1f} {name}")
     addrs = sorted(count)
+    # Instruction classes, from the disassembly of the executed addresses.
+    dis = subprocess.run(["arm-none-eabi-objdump", "-d", "--no-show-raw-insn", elf],
+                         capture_output=True, text=True, check=True).stdout
+    mnemonic = {}
+    for line in dis.splitlines():
+        m = re.match(r"\s+([0-9a-f]+):\s+(\S+)", line)
+        if m:
+            mnemonic[int(m.group(1), 16)] = m.group(2)
+    classes = collections.Counter()
+    for pc, c in count.items():
+        op = mnemonic.get(pc, "?")
+        if re.match(r"v(add|sub|mul|nmul|div|neg|sqrt|abs)", op):
+            classes["float arithmetic"] += c
+        elif re.match(r"vcmpe?", op):
+            classes["float compares"] += c
+        elif re.match(r"v(ldr|str|ldm|stm|push|pop)", op):
+            classes["float loads and stores"] += c
+        else:
+            classes["other (integer, branches, vmov, vmrs)"] += c
+    print("--- by instruction class")
+    for name, c in classes.most_common():
+        print(f"{c / n:8.1f} {name}")
     out = subprocess.run(["arm-none-eabi-addr2line", "-e", elf] + [hex(a) for a in addrs],
                          capture_output=True, text=True, check=True).stdout.splitlines()
     byfile = collections.Counter()
