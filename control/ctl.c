@@ -234,11 +234,6 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
     }
 }
 
-/* The float pi and 2 pi in two parts: CTL_TWO_PI_HI + CTL_TWO_PI_LO is 2 pi within 1e-14. */
-#define CTL_PI_F      3.141592741e+0f
-#define CTL_TWO_PI_HI 6.283185482e+0f
-#define CTL_TWO_PI_LO (-1.748455531e-7f)
-
 /*
  * Reference of the velocity generator: integrate the body-frame setpoint.
  * Returns true when the generator is at its target and still. The target is
@@ -260,9 +255,9 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
      * off is all there can be to take; the compensation stays with the fraction.
      */
     const float heading = ctl->ref_pose[2];
-    if (!(fmath_absf(heading) < CTL_PI_F)) {
-        ctl->ref_pose[2] = heading >= 0.0f ? (heading - CTL_TWO_PI_HI) - CTL_TWO_PI_LO
-                                           : (heading + CTL_TWO_PI_HI) + CTL_TWO_PI_LO;
+    if (!(fmath_absf(heading) < FMATH_PI_HI)) {
+        ctl->ref_pose[2] = heading >= 0.0f ? (heading - FMATH_TWO_PI_HI) - FMATH_TWO_PI_LO
+                                           : (heading + FMATH_TWO_PI_HI) + FMATH_TWO_PI_LO;
     }
     float s, c;
     fmath_sincosf_near(ctl->ref_pose[2], &s, &c);
@@ -304,11 +299,12 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
  * A path's heading start + s, the start in [-pi, pi) (the estimator's) and s
  * in [0, 2 pi], brought into [-pi, pi) as the estimator's heading, so that the
  * law's heading error stays on fmath_wrap_pi()'s fast path: one compare.
- * h - CTL_TWO_PI_HI is exact for h in [pi, 4 pi] (Sterbenz).
+ * h - FMATH_TWO_PI_HI is exact for h in [pi, 4 pi] (Sterbenz).
  */
 static float path_heading(float heading_rad)
 {
-    return heading_rad >= CTL_PI_F ? (heading_rad - CTL_TWO_PI_HI) - CTL_TWO_PI_LO : heading_rad;
+    return heading_rad >= FMATH_PI_HI ? (heading_rad - FMATH_TWO_PI_HI) - FMATH_TWO_PI_LO
+                                      : heading_rad;
 }
 
 /*

@@ -60,13 +60,11 @@ static inline float float_of(uint32_t u)
 #define FMATH_PIO2_3      (-6.397578431e-7f)   /* -0x1.5777a6p-21 */
 #define FMATH_TWO_OVER_PI 6.366197467e-1f      /* 0x1.45f306p-1 */
 
-/* Nearest float to pi, pi/2, 2*pi, and the remainders (value - float). */
-#define FMATH_PI_HI      3.141592741e+0f    /* 0x1.921fb6p+1 */
+/* Nearest float to pi, pi/2, 2*pi, and the remainders (value - float); pi
+ * and 2*pi themselves are in fmath.h (FMATH_PI_HI, FMATH_TWO_PI_HI/LO). */
 #define FMATH_PI_LO      (-8.742277657e-8f) /* -0x1.777a5cp-24 */
 #define FMATH_PIO2_HI    1.570796371e+0f    /* 0x1.921fb6p+0 */
 #define FMATH_PIO2_LO    (-4.371138829e-8f) /* -0x1.777a5cp-25 */
-#define FMATH_TWO_PI_HI  6.283185482e+0f    /* 0x1.921fb6p+2 */
-#define FMATH_TWO_PI_LO  (-1.748455531e-7f) /* -0x1.777a5cp-23 */
 #define FMATH_INV_TWO_PI 1.591549367e-1f    /* 0x1.45f306p-3 */
 
 /* End of the documented sin/cos domain; the pi/2 reduction stays exact up

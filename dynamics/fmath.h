@@ -177,16 +177,21 @@ float fmath_atan2f(float y, float x);
  * +-Inf and NaN return NaN. ISR-safe. */
 static inline float fmath_wrap_pi(float angle_rad);
 
+/* The float nearest pi, 0x1.921fb6p+1; 2 pi as the float 0x1.921fb6p+2 and
+ * the remainder -0x1.777a5cp-23 (their sum is 2 pi within 1e-14). */
+#define FMATH_PI_HI     3.141592741e+0f
+#define FMATH_TWO_PI_HI 6.283185482e+0f
+#define FMATH_TWO_PI_LO (-1.748455531e-7f)
+
 /* fmath_wrap_pi() of an angle outside [-pi, pi) (any angle gives the same
  * result); fmath_wrap_pi() tests the interval inline first. ISR-safe. */
 float fmath_wrap_pi_outside(float angle_rad);
 
 static inline float fmath_wrap_pi(float angle_rad)
 {
-    /* The float pi, 0x1.921fb6p+1; 2 pi as the float 0x1.921fb6p+2 and its remainder. */
-    const float pi_f = 3.141592741e+0f;
-    const float two_pi_hi = 6.283185482e+0f;
-    const float two_pi_lo = -1.748455531e-7f;
+    const float pi_f = FMATH_PI_HI;
+    const float two_pi_hi = FMATH_TWO_PI_HI;
+    const float two_pi_lo = FMATH_TWO_PI_LO;
     /* One test; -pi (and NaN) go on, -pi to come out unchanged below. */
     if (fmath_absf(angle_rad) < pi_f) {
         return angle_rad;
