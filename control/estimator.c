@@ -47,7 +47,8 @@ static int32_t wrap_near(int32_t x, int32_t n)
  * by 4): the nearest whole quarter turn in integers (exact), the remainder
  * through the polynomials.
  */
-static void sincos_half_counts(int32_t h, int32_t n, float *sin_out, float *cos_out)
+static __attribute__((noinline)) void sincos_half_counts(int32_t h, int32_t n, float *sin_out,
+                                                         float *cos_out)
 {
     const int32_t quarter_h = n / 2; /* half counts a quarter turn */
     const int32_t q = (h + quarter_h / 2) / quarter_h;
@@ -147,12 +148,9 @@ static void steer_trig(struct kin_trig *trig, const struct estimator_config *con
         }
         return;
     }
-    uint32_t quadrant[ROBOT_NCHAIN];
-    float remainder_rad[ROBOT_NCHAIN];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         const unsigned k = 2u * i + 1u;
-        const int32_t quarter = config->quarter_counts[k];
-        if (quarter == 0) {
+        if (config->quarter_counts[k] == 0) {
             float phi_rad[ROBOT_NCHAIN];
             for (unsigned j = 0; j < ROBOT_NCHAIN; j++) {
                 phi_rad[j] = estimator_phi_rad(est, config, j);
@@ -160,12 +158,12 @@ static void steer_trig(struct kin_trig *trig, const struct estimator_config *con
             kin_trig_from_phi(trig, phi_rad);
             return;
         }
-        /* The nearest whole quarter turn, in integers: exact. */
-        const int32_t q = (count[i] + quarter / 2) / quarter;
-        quadrant[i] = (uint32_t)q & 3u; /* q is 4 just below a whole turn */
-        remainder_rad[i] = ((float)(count[i] - q * quarter) + 0.5f) * config->rad_per_count[k];
     }
-    fmath_sincos_quadrant3(remainder_rad, quadrant, trig->sin_phi, trig->cos_phi);
+    /* No table (too many counts a turn): the table's own reduction, count by count. */
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        sincos_half_counts(2 * count[i] + 1, config->counts_per_rev[2u * i + 1u], &trig->sin_phi[i],
+                           &trig->cos_phi[i]);
+    }
 }
 
 void estimator_init(struct estimator *est, const struct estimator_config *config,

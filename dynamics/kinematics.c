@@ -341,11 +341,6 @@ static inline void ls_rhs(const struct kin_ls *ls, const float eta[3], const flo
     rhs[2] += theta[2] * theta_dot + (1.0f - eta[2]) * steer;
 }
 
-/*
- * The right-hand side of all three chains: ls_rhs() without the sum's start
- * at zero. Measurements theta_dot_i = meas[i * stride], phi_dot_i =
- * meas[i * stride + off] (the motor order, or kin_ls_solve()'s two arrays).
- */
 /* Chain @p i's term of the right-hand side (ls_rhs()). */
 static inline void ls_rhs_term(const struct kin_ls *ls, const struct kin_geometry *geom, unsigned i,
                                float theta_dot, float phi_dot, float t[3])
@@ -358,6 +353,11 @@ static inline void ls_rhs_term(const struct kin_ls *ls, const struct kin_geometr
     t[2] = theta[2] * theta_dot + (1.0f - eta[2]) * steer;
 }
 
+/*
+ * The right-hand side of all three chains: ls_rhs() without the sum's start
+ * at zero. Measurements theta_dot_i = theta_dot[i * stride], phi_dot_i =
+ * phi_dot[i * stride] (the motor order, or kin_ls_solve()'s two arrays).
+ */
 static inline void ls_rhs_all(const struct kin_ls *ls, const struct kin_geometry *geom,
                               const float *theta_dot, const float *phi_dot, unsigned stride,
                               float rhs[3])
