@@ -125,10 +125,14 @@ float actuator_duty(const struct actuator_params *params, unsigned joint, float 
 
 void actuator_model_init(const struct actuator_params *params, struct actuator_model *model)
 {
+    model->frictionless = true;
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
         const bool steer = is_steer(k);
         model->viscous_nm_s[k] = steer ? params->steer_viscous_nm_s : params->drive_viscous_nm_s;
         model->coulomb_nm[k] = steer ? params->steer_coulomb_nm : params->drive_coulomb_nm;
+        if (model->viscous_nm_s[k] != 0.0f || model->coulomb_nm[k] != 0.0f) {
+            model->frictionless = false;
+        }
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         float offset;

@@ -68,6 +68,9 @@ struct actuator_model {
     float torque_max_nm[ACTUATOR_NPOWERED]; /**< drive or steering torque limit */
     float viscous_nm_s[ACTUATOR_NJOINT];    /**< gear friction (actuator_friction_nm()) */
     float coulomb_nm[ACTUATOR_NJOINT];
+    /** Every viscous and Coulomb coefficient is zero (the default actuators):
+     *  the gear friction is zero at every rate, and the step leaves it out. */
+    bool frictionless;
 };
 
 /** Fill @p params with the documented defaults (docs/hardware.md). Context: any. */

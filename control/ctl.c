@@ -117,17 +117,25 @@ static bool in_range(float x, float lo, float hi)
  * no path to stop along, so it ends with the motors off. */
 static void begin_stop(struct ctl *ctl)
 {
-    if (ctl->mode == CTL_MODE_HOMING) {
-        ctl->mode = CTL_MODE_IDLE;
-    } else if (ctl->mode == CTL_MODE_TRAJECTORY) {
-        ctl->mode = CTL_MODE_STOPPING;
-        ctl->stop_from_trajectory = true;
-    } else if (ctl->mode == CTL_MODE_VELOCITY) {
+    switch (ctl->mode) {
+    case CTL_MODE_VELOCITY:
         ctl->mode = CTL_MODE_STOPPING;
         ctl->stop_from_trajectory = false;
         for (int a = 0; a < 3; a++) {
             ctl->velocity_target[a] = 0.0f;
         }
+        break;
+    case CTL_MODE_TRAJECTORY:
+        ctl->mode = CTL_MODE_STOPPING;
+        ctl->stop_from_trajectory = true;
+        break;
+    case CTL_MODE_HOMING:
+        ctl->mode = CTL_MODE_IDLE;
+        break;
+    case CTL_MODE_IDLE:
+    case CTL_MODE_HOLD:
+    case CTL_MODE_STOPPING:
+        break; /* at rest, or stopping already */
     }
 }
 
@@ -517,55 +525,17 @@ static void control_law(const struct ctl *ctl, float t[3])
 }
 
 /*
- * Operational force to duties: passive-joint friction taken out of T,
- * distribution, own friction added, motor model, then one scale factor that
- * keeps every motor within its torque and duty limits.
+ * The motors' torques @p tau_dist (plus their own gear friction where
+ * @p friction) to duties, with one scale factor that keeps every motor within
+ * its torque and duty limits; returns the scale. Inlined twice: without the
+ * friction terms when every coefficient is zero (the default robot), where
+ * they add zeros.
  */
-static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUATOR_NPOWERED],
-                   float duty_out[ACTUATOR_NPOWERED])
+static inline __attribute__((always_inline)) float
+limit_to_duties(const struct actuator_model *mot, const float tau_dist[DISTRIBUTION_NMOTOR],
+                const float *rate, bool friction, float tau_out[ACTUATOR_NPOWERED],
+                float duty_out[ACTUATOR_NPOWERED])
 {
-    const struct ctl_config *cfg = ctl->config;
-    const struct actuator_model *mot = &cfg->motor;
-    const float *rate = ctl->est.joint_rate_rad_s;
-
-    /* Wheel 3's gear friction acts on the platform through chain 3's rows. */
-    const struct kin_geometry *geom = &ctl->est.geom;
-    const float *g3_theta = geom->g_theta[2];
-    const float *g3_eta = geom->g_eta[2];
-    const float f_theta3 =
-        actuator_friction_of(mot->viscous_nm_s[ACTUATOR_DRIVE3], mot->coulomb_nm[ACTUATOR_DRIVE3],
-                             rate[ACTUATOR_DRIVE3]);
-    const float f_phi3 =
-        actuator_friction_of(mot->viscous_nm_s[ACTUATOR_STEER3], mot->coulomb_nm[ACTUATOR_STEER3],
-                             rate[ACTUATOR_STEER3]);
-    /* g_phi = e_z - g_eta */
-    const float t_motors[3] = {t[0] - g3_theta[0] * f_theta3 + g3_eta[0] * f_phi3,
-                               t[1] - g3_theta[1] * f_theta3 + g3_eta[1] * f_phi3,
-                               t[2] - g3_theta[2] * f_theta3 - (1.0f - g3_eta[2]) * f_phi3};
-    float tau_dist[DISTRIBUTION_NMOTOR] = {0.0f, 0.0f, 0.0f, 0.0f};
-    if (!cfg->least_floor_force) {
-        (void)distribution_min_norm(geom, t_motors, tau_dist);
-    } else {
-        struct distribution_map map;
-        if (distribution_prepare(geom, true, &map)) {
-            distribution_apply(&map, t_motors, 0.0f, tau_dist);
-            /* The quasi-static floor forces are tau/r (drive) and tau/d (steering):
-             * the null component c minimising sum (w tau)^2, w = 1/r or 1/d. */
-            const float wr = cfg->model.inv_r_1_m * cfg->model.inv_r_1_m;
-            const float wd = cfg->model.inv_d_1_m * cfg->model.inv_d_1_m;
-            const float w[DISTRIBUTION_NMOTOR] = {wr, wd, wr, wd};
-            float num = 0.0f, den = 0.0f;
-            for (unsigned k = 0; k < DISTRIBUTION_NMOTOR; k++) {
-                num += w[k] * map.null_dir[k] * tau_dist[k];
-                den += w[k] * map.null_dir[k] * map.null_dir[k];
-            }
-            const float c = den > 0.0f ? -num / den : 0.0f;
-            for (unsigned k = 0; k < DISTRIBUTION_NMOTOR; k++) {
-                tau_dist[k] += c * map.null_dir[k];
-            }
-        }
-    }
-
     /* In locals: the outputs might alias the inputs, which would force reloads. */
     const float duty_max = mot->duty_max;
     float tau[ACTUATOR_NPOWERED], gain[ACTUATOR_NPOWERED], offset[ACTUATOR_NPOWERED];
@@ -575,8 +545,9 @@ static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUAT
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         const float omega = rate[k];
         /* The motor also overcomes its own gear's friction. */
-        tau[k] =
-            tau_dist[k] - actuator_friction_of(mot->viscous_nm_s[k], mot->coulomb_nm[k], omega);
+        tau[k] = friction ? tau_dist[k] - actuator_friction_of(mot->viscous_nm_s[k],
+                                                               mot->coulomb_nm[k], omega)
+                          : tau_dist[k];
         /* actuator_duty_affine() with its constants derived once */
         gain[k] = mot->duty_per_nm[k];
         offset[k] = mot->emf_duty_s_rad[k] * omega;
@@ -605,6 +576,63 @@ static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUAT
         duty_out[k] = fmath_clampf(offset[k] + gain[k] * limited, -duty_max, duty_max);
     }
     return scale;
+}
+
+/*
+ * Operational force to duties: passive-joint friction taken out of T,
+ * distribution, own friction added, motor model, then one scale factor that
+ * keeps every motor within its torque and duty limits.
+ */
+static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUATOR_NPOWERED],
+                   float duty_out[ACTUATOR_NPOWERED])
+{
+    const struct ctl_config *cfg = ctl->config;
+    const struct actuator_model *mot = &cfg->motor;
+    const float *rate = ctl->est.joint_rate_rad_s;
+
+    const struct kin_geometry *geom = &ctl->est.geom;
+    float t_motors[3] = {t[0], t[1], t[2]};
+    if (!mot->frictionless) {
+        /* Wheel 3's gear friction acts on the platform through chain 3's rows. */
+        const float *g3_theta = geom->g_theta[2];
+        const float *g3_eta = geom->g_eta[2];
+        const float f_theta3 =
+            actuator_friction_of(mot->viscous_nm_s[ACTUATOR_DRIVE3],
+                                 mot->coulomb_nm[ACTUATOR_DRIVE3], rate[ACTUATOR_DRIVE3]);
+        const float f_phi3 =
+            actuator_friction_of(mot->viscous_nm_s[ACTUATOR_STEER3],
+                                 mot->coulomb_nm[ACTUATOR_STEER3], rate[ACTUATOR_STEER3]);
+        /* g_phi = e_z - g_eta */
+        t_motors[0] = t[0] - g3_theta[0] * f_theta3 + g3_eta[0] * f_phi3;
+        t_motors[1] = t[1] - g3_theta[1] * f_theta3 + g3_eta[1] * f_phi3;
+        t_motors[2] = t[2] - g3_theta[2] * f_theta3 - (1.0f - g3_eta[2]) * f_phi3;
+    }
+    float tau_dist[DISTRIBUTION_NMOTOR] = {0.0f, 0.0f, 0.0f, 0.0f};
+    if (!cfg->least_floor_force) {
+        (void)distribution_min_norm(geom, t_motors, tau_dist);
+    } else {
+        struct distribution_map map;
+        if (distribution_prepare(geom, true, &map)) {
+            distribution_apply(&map, t_motors, 0.0f, tau_dist);
+            /* The quasi-static floor forces are tau/r (drive) and tau/d (steering):
+             * the null component c minimising sum (w tau)^2, w = 1/r or 1/d. */
+            const float wr = cfg->model.inv_r_1_m * cfg->model.inv_r_1_m;
+            const float wd = cfg->model.inv_d_1_m * cfg->model.inv_d_1_m;
+            const float w[DISTRIBUTION_NMOTOR] = {wr, wd, wr, wd};
+            float num = 0.0f, den = 0.0f;
+            for (unsigned k = 0; k < DISTRIBUTION_NMOTOR; k++) {
+                num += w[k] * map.null_dir[k] * tau_dist[k];
+                den += w[k] * map.null_dir[k] * map.null_dir[k];
+            }
+            const float c = den > 0.0f ? -num / den : 0.0f;
+            for (unsigned k = 0; k < DISTRIBUTION_NMOTOR; k++) {
+                tau_dist[k] += c * map.null_dir[k];
+            }
+        }
+    }
+
+    return mot->frictionless ? limit_to_duties(mot, tau_dist, rate, false, tau_out, duty_out)
+                             : limit_to_duties(mot, tau_dist, rate, true, tau_out, duty_out);
 }
 
 void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,

@@ -670,6 +670,81 @@ static void accelerate(float d_m, bool least_force, float tau[4], float force[3]
     memcpy(force, out.telemetry.force, 3 * sizeof(float));
 }
 
+/* Duties and torques of 30 steps accelerating from rest with @p act, the gear
+ * friction's skip forced off when @p general_path. */
+static void accelerate_with(const struct actuator_params *act, bool general_path, float duty[30][4],
+                            float tau[30][4], bool *frictionless)
+{
+    struct robot_params robot;
+    robot_params_default(&robot);
+    static struct ctl_config cfg;
+    assert_true(ctl_config_default(&cfg, &robot, act, true));
+    *frictionless = cfg.motor.frictionless;
+    if (general_path) {
+        cfg.motor.frictionless = false;
+    }
+    static struct ctl ctl;
+    const uint16_t counts[6] = {1, 2, 3, 4, 5, 6};
+    const float pose[3] = {0, 0, 0};
+    const float phi[3] = {0.3f, 1.2f, 2.0f};
+    ctl_init(&ctl, &cfg, counts, pose, phi);
+    struct ctl_command cmd = {0};
+    cmd.seq = 1;
+    cmd.kind = CTL_CMD_VELOCITY;
+    cmd.velocity[0] = 0.2f;
+    cmd.velocity[1] = -0.1f;
+    cmd.velocity[2] = 0.4f;
+    struct ctl_inputs in = {0};
+    in.command = cmd;
+    struct ctl_outputs out;
+    for (int k = 0; k < 30; k++) {
+        /* Every joint turns by a count a step: rates at which friction acts. */
+        for (int j = 0; j < 6; j++) {
+            in.counts[j] = (uint16_t)(ctl.est.joint[j].last_count + 1u);
+        }
+        ctl_step(&ctl, &in, 1e-3f, &out);
+        ctl_telemetry(&ctl, &out.telemetry);
+        memcpy(duty[k], out.duty, sizeof(out.duty));
+        memcpy(tau[k], out.telemetry.torque_nm, sizeof(out.telemetry.torque_nm));
+    }
+}
+
+static void gear_friction_is_left_out_only_where_it_is_zero(void **state)
+{
+    (void)state;
+    static float duty_a[30][4], tau_a[30][4], duty_b[30][4], tau_b[30][4];
+    bool frictionless;
+    struct actuator_params act;
+    actuator_params_default(&act);
+    /* The default actuators have none: the skip gives what the friction terms give. */
+    accelerate_with(&act, false, duty_a, tau_a, &frictionless);
+    assert_true(frictionless);
+    accelerate_with(&act, true, duty_b, tau_b, &frictionless);
+    double moving = 0.0;
+    for (int k = 0; k < 30; k++) {
+        for (int m = 0; m < 4; m++) {
+            assert_true(duty_a[k][m] == duty_b[k][m]);
+            assert_true(tau_a[k][m] == tau_b[k][m]);
+            moving += fabs((double)tau_a[k][m]);
+        }
+    }
+    assert_true(moving > 1e-3); /* the motors did work */
+    /* Any coefficient makes the step compensate it. */
+    act.steer_viscous_nm_s = 0.01f;
+    accelerate_with(&act, false, duty_b, tau_b, &frictionless);
+    assert_false(frictionless);
+    double diff = 0.0;
+    for (int m = 0; m < 4; m++) {
+        assert_true(isfinite(tau_b[29][m]));
+        diff += fabs((double)tau_b[29][m] - (double)tau_a[29][m]);
+    }
+    assert_true(diff > 1e-6);
+    actuator_params_default(&act);
+    act.drive_coulomb_nm = 0.01f;
+    accelerate_with(&act, false, duty_b, tau_b, &frictionless);
+    assert_false(frictionless);
+}
+
 static void least_floor_force_lowers_the_floor_forces_for_the_same_force(void **state)
 {
     (void)state;
@@ -716,6 +791,7 @@ int main(void)
         cmocka_unit_test(saturated_command_keeps_its_direction),
         cmocka_unit_test(reference_heading_stays_wrapped_as_the_estimators),
         cmocka_unit_test(least_floor_force_lowers_the_floor_forces_for_the_same_force),
+        cmocka_unit_test(gear_friction_is_left_out_only_where_it_is_zero),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
