@@ -564,10 +564,13 @@ limit_to_duties(const struct actuator_model *mot, const float tau_dist[DISTRIBUT
          */
         const float d_tau = gain[k] * tau[k];
         const float duty_scaled = offset[k] + scale * d_tau;
-        if (d_tau > 0.0f && duty_scaled > duty_max) {
-            scale = fmath_minf(scale, fmath_maxf(0.0f, (duty_max - offset[k]) / d_tau));
-        } else if (d_tau < 0.0f && duty_scaled < -duty_max) {
-            scale = fmath_minf(scale, fmath_maxf(0.0f, (-duty_max - offset[k]) / d_tau));
+        /* Within the limit (most steps): one test for both sides. */
+        if (fmath_absf(duty_scaled) > duty_max) {
+            if (d_tau > 0.0f && duty_scaled > duty_max) {
+                scale = fmath_minf(scale, fmath_maxf(0.0f, (duty_max - offset[k]) / d_tau));
+            } else if (d_tau < 0.0f && duty_scaled < -duty_max) {
+                scale = fmath_minf(scale, fmath_maxf(0.0f, (-duty_max - offset[k]) / d_tau));
+            }
         }
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
