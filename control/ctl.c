@@ -507,8 +507,8 @@ static void control_law(const struct ctl *ctl, float t[3])
         ex *= k;
         ey *= k;
     }
-    const float eh = fmath_clampf(fmath_wrap_pi(ctl->ref.pose[2] - pose[2]),
-                                  -g->heading_error_max_rad, g->heading_error_max_rad);
+    const float eh =
+        fmath_clamp_symf(fmath_wrap_pi(ctl->ref.pose[2] - pose[2]), g->heading_error_max_rad);
     /* Present velocity in the world frame. */
     const float vx_w = c * nu[0] - s * nu[1];
     const float vy_w = s * nu[0] + c * nu[1];
@@ -576,7 +576,7 @@ limit_to_duties(const struct actuator_model *mot, const float tau_dist[DISTRIBUT
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         const float limited = tau[k] * scale;
         tau_out[k] = limited;
-        duty_out[k] = fmath_clampf(offset[k] + gain[k] * limited, -duty_max, duty_max);
+        duty_out[k] = fmath_clamp_symf(offset[k] + gain[k] * limited, duty_max);
     }
     return scale;
 }

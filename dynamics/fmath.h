@@ -71,6 +71,18 @@ static inline float fmath_clampf(float x, float lo, float hi)
     return x;
 }
 
+/* x limited to [-limit, limit]: fmath_clampf(x, -limit, limit) with one test
+ * where x is within (most calls).
+ * x: any float; limit: >= 0 (not checked). A NaN x is returned as NaN.
+ * Exact. ISR-safe. */
+static inline float fmath_clamp_symf(float x, float limit)
+{
+    if (fmath_absf(x) > limit) {
+        return x > 0.0f ? limit : -limit;
+    }
+    return x;
+}
+
 /* Whether x is neither infinite nor NaN.
  * x: any float. Tests the exponent bits, so it holds whatever the
  * floating-point options. ISR-safe. */

@@ -797,6 +797,44 @@ static void test_clampf_limits_to_bounds_and_passes_nan(void **state)
     assert_true(isnan(fmath_clampf(NAN, -1.0f, 1.0f)));
 }
 
+static uint32_t bits_of_f(float x)
+{
+    uint32_t u;
+    memcpy(&u, &x, sizeof u);
+    return u;
+}
+
+static void test_clamp_symf_gives_the_bits_of_clampf(void **state)
+{
+    (void)state;
+    const float limits[] = {0.0f, 1e-30f, 0.95f, 1.0f, 3.0f, INFINITY};
+    const float xs[] = {0.0f,  -0.0f,      0.5f,         -0.5f,        0.95f,     -0.95f,
+                        1.0f,  -1.0f,      2.0f,         -2.0f,        1e-30f,    -1e-30f,
+                        1e30f, -1e30f,     INFINITY,     -INFINITY,    0.950001f, -0.950001f,
+                        3.0f,  -3.000001f, float_of(1u), -float_of(1u)};
+    for (size_t i = 0; i < sizeof limits / sizeof limits[0]; i++) {
+        for (size_t j = 0; j < sizeof xs / sizeof xs[0]; j++) {
+            const float lim = limits[i];
+            assert_int_equal(bits_of_f(fmath_clamp_symf(xs[j], lim)),
+                             bits_of_f(fmath_clampf(xs[j], -lim, lim)));
+        }
+        assert_true(isnan(fmath_clamp_symf(NAN, limits[i])));
+    }
+    /* Random floats of every magnitude against random limits. */
+    uint32_t seed = 12345u;
+    for (int n = 0; n < 100000; n++) {
+        seed = seed * 1664525u + 1013904223u;
+        const float x = float_of(seed);
+        seed = seed * 1664525u + 1013904223u;
+        const float lim = fabsf(float_of(seed));
+        if (isnan(x) || isnan(lim)) {
+            continue;
+        }
+        assert_int_equal(bits_of_f(fmath_clamp_symf(x, lim)),
+                         bits_of_f(fmath_clampf(x, -lim, lim)));
+    }
+}
+
 static void test_isfinitef_rejects_only_inf_and_nan(void **state)
 {
     (void)state;
@@ -864,6 +902,7 @@ int main(void)
         cmocka_unit_test(test_absf_clears_only_the_sign_bit),
         cmocka_unit_test(test_minf_maxf_pick_the_right_one_and_propagate_nan),
         cmocka_unit_test(test_clampf_limits_to_bounds_and_passes_nan),
+        cmocka_unit_test(test_clamp_symf_gives_the_bits_of_clampf),
         cmocka_unit_test(test_isfinitef_rejects_only_inf_and_nan),
         cmocka_unit_test(test_tanhf_is_within_4e7_of_double_tanh),
     };
