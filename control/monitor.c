@@ -90,6 +90,39 @@ static int32_t first_count_from(uint32_t from, uint32_t bam0, int32_t n, float r
 }
 
 /*
+ * The count scale K of a joint of @p n counts a turn (monitor.h): the largest
+ * K with n K <= 2^32, so that the scaled counts c K of [0, n) keep their order.
+ */
+static uint32_t count_scale_of(int32_t n)
+{
+    return n > 1 ? (uint32_t)(((uint64_t)1 << 32) / (uint64_t)n) : UINT32_MAX;
+}
+
+/*
+ * The window of the @p width counts from @p first of a joint of @p n counts
+ * a turn with count scale @p scale: c is in it where (last - c K) < width
+ * (monitor_window). The j-th count of the run, c = first + j modulo n, scales
+ * to j K from first K, plus the turn's gap 2^32 - n K once it has wrapped: a
+ * value that grows with j and stays below 2^32 - K. The run's members are
+ * the j below width: their values are below that of j = width, the window's
+ * width; last puts the value of c at width - 1 - it (modulo 2^32), which is
+ * below width for the members and at least width - 1 + K for the others.
+ */
+static struct monitor_window window_scaled(int32_t first, uint32_t width, int32_t n, uint32_t scale)
+{
+    const uint32_t gap = (uint32_t)(((uint64_t)1 << 32) - (uint64_t)n * scale);
+    struct monitor_window w;
+    if (width >= (uint32_t)n) {
+        w.width = UINT32_MAX; /* the whole turn: every value is below 2^32 - K */
+    } else {
+        const uint32_t j = width;
+        w.width = j * scale + ((uint32_t)first + j >= (uint32_t)n ? gap : 0u);
+    }
+    w.last = (uint32_t)first * scale + w.width - 1u;
+    return w;
+}
+
+/*
  * The counts of a joint of @p n counts a turn whose binary angle b has
  * b - start_bam < width_bam: from where the angles reach start_bam to where
  * they reach its end, modulo the turn.
@@ -102,25 +135,23 @@ static struct monitor_window window_of(uint32_t start_bam, uint32_t width_bam, i
     const uint32_t to = from + width_bam;
     const int32_t first = first_count_from(from, bam0, n, rad_per_count);
     const int32_t end = first_count_from(to, bam0, n, rad_per_count);
-    struct monitor_window w;
-    w.start_counts = first < n ? first : 0;
+    const int32_t start = first < n ? first : 0;
+    uint32_t width;
     if (width_bam == 0u) {
-        w.width_counts = 0u;
+        width = 0u;
     } else if (to >= from) {
-        w.width_counts = (uint32_t)(end - first);
+        width = (uint32_t)(end - first);
     } else {
         /* The window holds the binary angle of count 0: it wraps. */
-        w.width_counts = (uint32_t)(n - first + end);
+        width = (uint32_t)(n - first + end);
     }
-    return w;
+    return window_scaled(start, width, n, count_scale_of(n));
 }
 
-/* Whether the count @p c is in @p w of a joint of @p n counts a turn. */
-static bool in_window(int32_t c, const struct monitor_window *w, int32_t n)
+/* Whether the count @p c, in [0, n), is in @p w of a joint of count scale @p scale. */
+static bool in_window(int32_t c, const struct monitor_window *w, uint32_t scale)
 {
-    int32_t d = c - w->start_counts; /* both in [0, n) */
-    d = d < 0 ? d + n : d;
-    return (uint32_t)d < w->width_counts;
+    return w->last - (uint32_t)c * scale < w->width; /* one multiply-subtract */
 }
 
 /* Watch the whole of (-1 rad, +1 rad) around the index: the side is not known. */
@@ -140,6 +171,7 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
         m->stall_steps[k] = 0u;
     }
     m->timers_running = false;
+    m->still_fast = false;
     m->limits.dt_s = 0.0f; /* made by the first step */
     m->residual_steps = 0u;
     m->saturation_steps = 0u;
@@ -158,6 +190,7 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
         const int32_t n = (int32_t)c->steer_counts_per_rev[i];
         const float rad_per_count = c->steer_rad_per_count[i];
         x->counts_per_rev = n;
+        x->count_scale = count_scale_of(n);
         x->pos = window_of(index_bam + side_pos_bam, side_w_bam, n, rad_per_count);
         x->neg = window_of(index_bam + side_neg_bam, side_w_bam, n, rad_per_count);
         x->both = window_of(index_bam + side_neg_bam, side_w_bam + (side_pos_bam - side_neg_bam), n,
@@ -168,7 +201,7 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
         x->missing = 0u;
         index_watch_unknown(x);
         if (!x->homed) {
-            x->watch.width_counts = 0u; /* not before the chain is homed */
+            x->watch.width = 0u; /* not before the chain is homed */
             m->all_homed = false;
         }
     }
@@ -265,8 +298,10 @@ static uint32_t index_pulse(struct monitor *m, const struct monitor_config *c,
 static uint32_t index_side_event(const struct monitor_config *c, struct monitor_index *x,
                                  int32_t count)
 {
-    const int32_t n = x->counts_per_rev;
-    const int8_t side = in_window(count, &x->pos, n) ? 1 : in_window(count, &x->neg, n) ? -1 : 0;
+    const uint32_t scale = x->count_scale;
+    const int8_t side = in_window(count, &x->pos, scale)   ? 1
+                        : in_window(count, &x->neg, scale) ? -1
+                                                           : 0;
     uint32_t faults = 0u;
     if (side == 0) {
         return 0u; /* in the band: the unknown side's window only */
@@ -293,6 +328,7 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     }
     /* Each limit minus what it bounds, or-ed: negative once any value is over its limit. */
     int32_t margin = 0;
+    bool still_fast = false;
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
         /* The estimator's wrap-safe difference of this step's 16-bit counter reading. */
         const int32_t delta = est->delta_counts[k];
@@ -308,7 +344,14 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
             const int32_t change = delta - last;
             margin |= l->reversal_max_counts[k] - (change < 0 ? -change : change);
         }
+        /* The stuck check's pre-test for monitor_outputs(), here where the count is at
+         * hand: a still counter whose fit rate may be above the stuck rate. */
+        if (delta == 0) {
+            const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
+            still_fast |= abs_bits2(fit_rad_s) >= l->stuck_rate_bound;
+        }
     }
+    m->still_fast = still_fast;
     uint32_t faults = margin < 0 ? MONITOR_FAULT_GLITCH : 0u;
     if ((flags & MONITOR_INPUT_ESTOP) != 0u) {
         faults |= MONITOR_FAULT_ESTOP;
@@ -331,7 +374,7 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     for (unsigned i = 0; i < 3; i++) {
         struct monitor_index *x = &m->index[i];
         const int32_t count = est->steer_count[i];
-        if (in_window(count, &x->watch, x->counts_per_rev)) {
+        if (in_window(count, &x->watch, x->count_scale)) {
             faults |= index_side_event(c, x, count);
         }
     }
@@ -355,17 +398,15 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
 
 /*
  * Whether no stuck or stall condition can hold: every counter that stood
- * still has a fit rate at most the stuck rate, and every |torque| is below
- * its stall level (a NaN is neither: joint_checks() decides).
+ * still has a fit rate at most the stuck rate (monitor_estimate() found no
+ * still_fast), and every |torque| is below its stall level (a NaN is neither:
+ * joint_checks() decides).
  */
-static bool joints_quiet(const struct monitor_limits *l, const struct estimator *est,
-                         const float torque_nm[ACTUATOR_NPOWERED])
+static bool joints_quiet(const struct monitor *m, const float torque_nm[ACTUATOR_NPOWERED])
 {
-    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-        const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
-        if (abs_bits2(fit_rad_s) >= l->stuck_rate_bound && est->delta_counts[k] == 0) {
-            return false;
-        }
+    const struct monitor_limits *l = &m->limits;
+    if (m->still_fast) {
+        return false;
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         if (abs_bits2(torque_nm[k]) >= l->stall_torque_bound[k]) {
@@ -432,7 +473,7 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
     }
     /* With no timer running, a step in which every counter moved and every torque is
      * below its stall level can start none: nothing to do (most steps). */
-    if (m->timers_running || !joints_quiet(l, est, torque_nm)) {
+    if (m->timers_running || !joints_quiet(m, torque_nm)) {
         faults |= joint_checks(m, c, est, torque_nm);
     }
     return faults;

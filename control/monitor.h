@@ -93,16 +93,21 @@ struct monitor_limits {
  * steering count's binary angle is that of its angle (estimator_count_angle_rad()).
  * The binary angles grow with the count through one turn, so a window's
  * counts are one run of counts modulo the turn: made once from the binary
- * angles, they let a step test the estimator's count as it is.
+ * angles, they let a step test the estimator's count as it is. A step scales
+ * the count c, in [0, n), by the chain's count_scale K = floor(2^32 / n): the
+ * scaled counts keep their order through the turn, so that the run is one
+ * range of 32-bit values modulo 2^32, and c is in the window where
+ * last - c K < width (unsigned, modulo 2^32; monitor.c's window_scaled()).
  */
 struct monitor_window {
-    int32_t start_counts;  /**< its first count, [0, counts_per_rev) ... */
-    uint32_t width_counts; /**< ... and the number of counts in it */
+    uint32_t last;  /**< width - 1 above the scaled first count (modulo 2^32) ... */
+    uint32_t width; /**< ... and where the scaled run ends, from it (0: no count) */
 };
 
 struct monitor_index {
     struct monitor_window watch; /**< the counts that change the side; none while not homed */
-    int32_t counts_per_rev;      /**< of the steering joint */
+    int32_t counts_per_rev;      /**< of the steering joint, n */
+    uint32_t count_scale;        /**< K = floor(2^32 / n) (monitor_window) */
     int32_t offset_counts;       /**< the steering offset after the last index pulse */
     int8_t side;                 /**< -1, +1: which side of the index angle; 0 unknown */
     bool homed;                  /**< the estimator's homed flag after the last index pulse */
@@ -123,6 +128,9 @@ struct monitor {
     uint32_t saturation_steps;
     uint32_t link_steps;
     bool timers_running; /**< a stuck_steps or stall_steps is not zero */
+    /** this step's: a counter stood still while |its fit rate| may be above the stuck
+     * rate (stuck_rate_bound; set by monitor_estimate(), read by monitor_outputs()) */
+    bool still_fast;
     bool link_armed;
     bool all_homed; /**< every steering angle known (changes only at an index pulse) */
     struct monitor_index index[3];
@@ -168,7 +176,9 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
  * @param output_sum   the sum of every value the step computed (operational
  *                     force, torques, duties): not finite if any of them is not
  * @param limit_scale  the drive's scale, 1 = unlimited
- * The period is the one monitor_estimate() was given this step.
+ * The period is the one monitor_estimate() was given this step, and @p est
+ * the estimator it was given, unchanged since (the stuck check's pre-test on
+ * the counts and the fit is monitor_estimate()'s).
  * @return MONITOR_FAULT_* found. Context: the control step.
  */
 uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,

@@ -206,13 +206,26 @@ static void estop_input_is_a_fault_at_once(void **state)
     assert_true((step_inputs(&f, 10, MONITOR_INPUT_ESTOP) & MONITOR_FAULT_ESTOP) != 0u);
 }
 
-/* The checks after the control law: @p fit, the fit's joint rates, NULL with the motors off. */
+/*
+ * The fit's joint rates @p fit of the steps from the next estimate() on, as
+ * the estimator gives them to both of a step's checks (monitor_estimate()
+ * takes the stuck check's pre-test from them).
+ */
+static void set_fit(struct fixture *f, const float fit[6])
+{
+    for (int i = 0; i < 3; i++) {
+        f->est.chain_rates[i][1] = fit[2 * i];
+        f->est.chain_rates[i][2] = fit[2 * i + 1];
+    }
+}
+
+/* The checks after the control law: @p fit, the fit's joint rates (set_fit()), NULL with
+ * the motors off. */
 static uint32_t outputs(struct fixture *f, const float fit[6], const float tau[4], float value)
 {
     if (fit != NULL) {
         for (int i = 0; i < 3; i++) {
-            f->est.chain_rates[i][1] = fit[2 * i];
-            f->est.chain_rates[i][2] = fit[2 * i + 1];
+            assert_memory_equal(&f->est.chain_rates[i][1], &fit[2 * i], 2 * sizeof(float));
         }
     }
     return monitor_outputs(&f->m, &f->cfg, &f->est, fit != NULL, tau, value, 1.0f);
@@ -225,6 +238,7 @@ static void a_still_counter_the_fit_says_turns_is_stuck_after_its_time(void **st
     make(&f);
     const float fit[6] = {5.0f, 0, 5.0f, 0, 5.0f, 0};
     const float tau[4] = {0, 0, 0, 0};
+    set_fit(&f, fit);
     int detect = -1;
     for (int i = 1; i <= 100 && detect < 0; i++) {
         for (int k = 1; k < 6; k++) {
@@ -245,6 +259,7 @@ static void a_still_counter_the_fit_says_turns_is_stuck_after_its_time(void **st
     /* Nor before every steering angle is known. */
     f.est.steer_homed[1] = false;
     monitor_init(&f.m, &f.cfg, &f.est);
+    set_fit(&f, fit);
     for (int i = 0; i < 100; i++) {
         (void)estimate(&f, 0, 0);
         assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
@@ -290,6 +305,7 @@ static void a_stuck_or_stall_timer_starts_again_after_its_condition_breaks(void 
     make(&f);
     const float fit[6] = {5.0f, 0, 5.0f, 0, 5.0f, 0};
     const float tau[4] = {0, 0, 0, 0};
+    set_fit(&f, fit);
     /* Joint 0 still for 15 steps, one step of motion, then still again: 20 more. */
     for (int i = 0; i < 15; i++) {
         (void)estimate_moving(&f, 0u);
@@ -307,6 +323,7 @@ static void a_stuck_or_stall_timer_starts_again_after_its_condition_breaks(void 
     assert_int_equal(detect, 20);
     /* The motors off for one step clears it too. */
     make(&f);
+    set_fit(&f, fit);
     for (int i = 0; i < 15; i++) {
         (void)estimate_moving(&f, 0u);
         assert_int_equal(outputs(&f, fit, tau, 0.0f), 0);
@@ -345,6 +362,7 @@ static void a_still_counter_at_the_stuck_rate_or_a_nan_torque_is_no_fault(void *
     /* The fit exactly at the stuck rate is not faster than it; a NaN rate never is. */
     const float at_rate[6] = {f.cfg.stuck_rate_rad_s, -f.cfg.stuck_rate_rad_s, NAN, 0, 0, 0};
     const float nan_tau[4] = {NAN, 0, 0, 0};
+    set_fit(&f, at_rate);
     for (int i = 0; i < 100; i++) {
         (void)estimate(&f, 0, 0);
         assert_int_equal(outputs(&f, at_rate, nan_tau, 0.0f), 0);
@@ -353,6 +371,7 @@ static void a_still_counter_at_the_stuck_rate_or_a_nan_torque_is_no_fault(void *
     /* Just above the rate: stuck. */
     const float above[6] = {nextafterf(f.cfg.stuck_rate_rad_s, 1.0f), 0, 0, 0, 0, 0};
     uint32_t found = 0u;
+    set_fit(&f, above);
     for (int i = 0; i < 20; i++) {
         (void)estimate(&f, 0, 0);
         found = outputs(&f, above, nan_tau, 0.0f);
@@ -488,9 +507,10 @@ static uint32_t count_bam(const struct fixture *f, unsigned i, int32_t c)
     return (uint32_t)(int32_t)(phi * 170891318.9f) << 2;
 }
 
-static bool in_counts(const struct monitor_window *w, int32_t c, int32_t n)
+/* The count @p c is in @p w of chain @p x (monitor_window: one multiply-subtract). */
+static bool in_counts(const struct monitor_window *w, int32_t c, const struct monitor_index *x)
 {
-    return (uint32_t)((c - w->start_counts + n) % n) < w->width_counts;
+    return w->last - (uint32_t)c * x->count_scale < w->width;
 }
 
 static void the_index_windows_in_counts_hold_the_counts_of_their_binary_angles(void **state)
@@ -517,10 +537,10 @@ static void the_index_windows_in_counts_hold_the_counts_of_their_binary_angles(v
                 const bool pos = rel - (band + 1u) < one - band - 1u;
                 const bool neg = rel - (1u - one) < one - band - 1u;
                 const bool both = rel - (1u - one) < 2u * one - 1u;
-                assert_int_equal(in_counts(&x->pos, c, n), pos);
-                assert_int_equal(in_counts(&x->neg, c, n), neg);
-                assert_int_equal(in_counts(&x->both, c, n), both);
-                assert_int_equal(in_counts(&x->watch, c, n), both); /* homed, side unknown */
+                assert_int_equal(in_counts(&x->pos, c, x), pos);
+                assert_int_equal(in_counts(&x->neg, c, x), neg);
+                assert_int_equal(in_counts(&x->both, c, x), both);
+                assert_int_equal(in_counts(&x->watch, c, x), both); /* homed, side unknown */
             }
         }
     }
