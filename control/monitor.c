@@ -256,6 +256,8 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
         const float level = c->stall_torque_nm[k];
         l->stall_torque_bound[k] = level >= 0.0f ? abs_bits2(level) : 0u;
     }
+    l->residual_max_m_s = c->residual_max_m_s;
+    l->saturation_scale = c->saturation_scale;
     l->stuck_steps = steps_of(c->stuck_time_s, dt_s);
     l->stall_steps = steps_of(c->stall_time_s, dt_s);
     l->residual_steps = steps_of(c->residual_time_s, dt_s);
@@ -379,7 +381,7 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
         }
     }
     /* Until every steering angle is known the fit's residual means nothing. */
-    if (persists(&m->residual_steps, m->all_homed && est->residual_m_s > c->residual_max_m_s,
+    if (persists(&m->residual_steps, m->all_homed && est->residual_m_s > l->residual_max_m_s,
                  l->residual_steps)) {
         faults |= MONITOR_FAULT_RESIDUAL;
     }
@@ -456,7 +458,7 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
     if (!fmath_isfinitef(output_sum)) {
         faults |= MONITOR_FAULT_NAN;
     }
-    if (persists(&m->saturation_steps, limit_scale < c->saturation_scale, l->saturation_steps)) {
+    if (persists(&m->saturation_steps, limit_scale < l->saturation_scale, l->saturation_steps)) {
         faults |= MONITOR_FAULT_SATURATION;
     }
     if (!motors_on || !m->all_homed) {

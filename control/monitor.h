@@ -85,6 +85,9 @@ struct monitor_limits {
      */
     uint32_t stuck_rate_bound;
     uint32_t stall_torque_bound[ACTUATOR_NPOWERED];
+    /* Copies of monitor_config's, next to the rest of a step's (fewer address computations). */
+    float residual_max_m_s;
+    float saturation_scale;
 };
 
 /*
