@@ -175,8 +175,7 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
     m->limits.dt_s = 0.0f; /* made by the first step */
     m->residual_steps = 0u;
     m->saturation_steps = 0u;
-    m->link_steps = 0u;
-    m->link_armed = false;
+    m->link_count = 0u; /* not armed */
     /* Open intervals: the first binary angle past the band, up to the last short of 1 rad. */
     const uint32_t band_bam = bam_of(c->index_band_rad);
     const uint32_t one_bam = bam_of(1.0f);
@@ -359,10 +358,18 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
         faults |= MONITOR_FAULT_ESTOP;
     }
     if ((flags & MONITOR_INPUT_HEARTBEAT) != 0u) {
-        m->link_armed = true;
-        m->link_steps = 0u;
-    } else if (m->link_armed && persists(&m->link_steps, true, l->link_steps)) {
-        faults |= MONITOR_FAULT_LINK;
+        m->link_count = 1u; /* armed, no period of silence */
+    } else {
+        /* persists() on the periods n = link_count - 1, armed only (0 - 1 is above every
+         * limit: not armed never counts nor times out). */
+        uint32_t n1 = m->link_count;
+        if (n1 - 1u < l->link_steps) {
+            n1++; /* saturates at the limit: never wraps */
+            m->link_count = n1;
+        }
+        if (n1 > l->link_steps) {
+            faults |= MONITOR_FAULT_LINK;
+        }
     }
     /* Bits 1, 3, 5: the steering joints' index pulses (rare: one a turn). */
     if ((index_flags & 0x2au) != 0u) {

@@ -129,12 +129,13 @@ struct monitor {
     uint32_t stall_steps[ACTUATOR_NPOWERED];
     uint32_t residual_steps;
     uint32_t saturation_steps;
-    uint32_t link_steps;
+    /** 0 before the first heartbeat, then 1 + link_steps' periods since the last one
+     * (the link timer, armed by the first heartbeat) */
+    uint32_t link_count;
     bool timers_running; /**< a stuck_steps or stall_steps is not zero */
     /** this step's: a counter stood still while |its fit rate| may be above the stuck
      * rate (stuck_rate_bound; set by monitor_estimate(), read by monitor_outputs()) */
     bool still_fast;
-    bool link_armed;
     bool all_homed; /**< every steering angle known (changes only at an index pulse) */
     struct monitor_index index[3];
 };

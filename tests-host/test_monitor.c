@@ -155,14 +155,14 @@ static void a_persistence_timer_saturates_and_never_wraps(void **state)
             assert_true((found & MONITOR_FAULT_LINK) != 0u);
         }
     }
-    assert_int_equal(f.m.link_steps, f.m.limits.link_steps);
+    assert_int_equal(f.m.link_count, f.m.limits.link_steps + 1u); /* 1 + the periods */
     /* Even from the largest count a timer can hold. */
-    f.m.link_steps = UINT32_MAX;
+    f.m.link_count = UINT32_MAX;
     assert_true((step_inputs(&f, 0, 0) & MONITOR_FAULT_LINK) != 0u);
-    assert_int_equal(f.m.link_steps, UINT32_MAX);
+    assert_int_equal(f.m.link_count, UINT32_MAX);
     /* A heartbeat clears it. */
     assert_int_equal(step_inputs(&f, 0, MONITOR_INPUT_HEARTBEAT), 0);
-    assert_int_equal(f.m.link_steps, 0u);
+    assert_int_equal(f.m.link_count, 1u);
 }
 
 static void the_times_are_whole_periods_at_every_rate(void **state)
