@@ -387,11 +387,6 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
             faults |= index_side_event(c, x, count);
         }
     }
-    /* Until every steering angle is known the fit's residual means nothing. */
-    if (persists(&m->residual_steps, m->all_homed && est->residual_m_s > l->residual_max_m_s,
-                 l->residual_steps)) {
-        faults |= MONITOR_FAULT_RESIDUAL;
-    }
     /*
      * The fit checks its result: a non-finite input or state leaves valid false
      * (and nu zero), and a non-finite displacement leaves the pose as it was.
@@ -399,8 +394,28 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
      * The pose is kept state (its start, its sums): a NaN or an infinity in it
      * makes the sum non-finite (inf - inf is NaN).
      */
-    if (!est->valid || !fmath_isfinitef(est->pose[0] + est->pose[1] + est->pose[2])) {
+    if (!est->valid) {
         faults |= MONITOR_FAULT_NAN;
+    }
+    const float pose_sum = est->pose[0] + est->pose[1] + est->pose[2];
+    /*
+     * The residual and the pose in one compare first: pose_sum times 0 is +-0
+     * for a finite sum and NaN else, and adding +-0 to a residual that is not
+     * NaN leaves how it compares. At most the level, then, the sum is finite
+     * and the residual not above its level: the timer stops (most steps);
+     * otherwise both tests as they are.
+     */
+    if (est->residual_m_s + pose_sum * 0.0f <= l->residual_max_m_s) {
+        m->residual_steps = 0u;
+    } else {
+        /* Until every steering angle is known the fit's residual means nothing. */
+        if (persists(&m->residual_steps, m->all_homed && est->residual_m_s > l->residual_max_m_s,
+                     l->residual_steps)) {
+            faults |= MONITOR_FAULT_RESIDUAL;
+        }
+        if (!fmath_isfinitef(pose_sum)) {
+            faults |= MONITOR_FAULT_NAN;
+        }
     }
     return faults;
 }

@@ -428,6 +428,23 @@ static void residual_must_persist_and_counts_only_when_homed(void **state)
         }
     }
     assert_int_equal(detect, 49); /* the index step counted too */
+    /* The residual's and the pose's tests share a compare: a NaN pose neither stops
+     * the residual timer nor hides it, a NaN residual is not above the level, and at
+     * the level is not above it either. */
+    make(&f);
+    f.est.residual_m_s = 0.2f;
+    f.est.pose[1] = NAN;
+    for (int i = 1; i < 50; i++) {
+        assert_int_equal(estimate(&f, 0, 0), MONITOR_FAULT_NAN);
+    }
+    f.est.pose[1] = 0.0f;
+    assert_int_equal(estimate(&f, 0, 0), MONITOR_FAULT_RESIDUAL); /* its 50th period */
+    f.est.residual_m_s = NAN;
+    assert_int_equal(estimate(&f, 0, 0), 0);
+    assert_int_equal(f.m.residual_steps, 0u);
+    f.est.residual_m_s = f.cfg.residual_max_m_s;
+    assert_int_equal(estimate(&f, 0, 0), 0);
+    assert_int_equal(f.m.residual_steps, 0u);
 }
 
 /* Swing steering 0 through @p index_rad with amplitude 0.5 rad; the passes until a fault. */
