@@ -104,7 +104,8 @@ struct monitor_limits {
  */
 struct monitor_window {
     uint32_t last;  /**< width - 1 above the scaled first count (modulo 2^32) ... */
-    uint32_t width; /**< ... and where the scaled run ends, from it (0: no count) */
+    uint32_t width; /**< ... and the scaled value, from the first count's, just past the
+                         run (0: no count) */
 };
 
 struct monitor_index {
@@ -129,8 +130,8 @@ struct monitor {
     uint32_t stall_steps[ACTUATOR_NPOWERED];
     uint32_t residual_steps;
     uint32_t saturation_steps;
-    /** 0 before the first heartbeat, then 1 + link_steps' periods since the last one
-     * (the link timer, armed by the first heartbeat) */
+    /** the link timer: 0 before the first heartbeat (not armed), then 1 + the periods
+     * since the last one, up to 1 + limits.link_steps */
     uint32_t link_count;
     bool timers_running; /**< a stuck_steps or stall_steps is not zero */
     /** this step's: a counter stood still while |its fit rate| may be above the stuck
