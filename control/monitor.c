@@ -90,6 +90,39 @@ static int32_t first_count_from(uint32_t from, uint32_t bam0, int32_t n, float r
 }
 
 /*
+ * The count scale K of a joint of @p n counts a turn (monitor.h): the largest
+ * K with n K <= 2^32, so that the scaled counts c K of [0, n) keep their order.
+ */
+static uint32_t count_scale_of(int32_t n)
+{
+    return n > 1 ? (uint32_t)(((uint64_t)1 << 32) / (uint64_t)n) : UINT32_MAX;
+}
+
+/*
+ * The window of the @p width counts from @p first of a joint of @p n counts
+ * a turn with count scale @p scale: c is in it where (last - c K) < width
+ * (monitor_window). The j-th count of the run, c = first + j modulo n, scales
+ * to j K from first K, plus the turn's gap 2^32 - n K once it has wrapped: a
+ * value that grows with j and stays below 2^32 - K. The run's members are
+ * the j below width: their values are below that of j = width, the window's
+ * width; last puts the value of c at width - 1 - it (modulo 2^32), which is
+ * below width for the members and at least width - 1 + K for the others.
+ */
+static struct monitor_window window_scaled(int32_t first, uint32_t width, int32_t n, uint32_t scale)
+{
+    const uint32_t gap = (uint32_t)(((uint64_t)1 << 32) - (uint64_t)n * scale);
+    struct monitor_window w;
+    if (width >= (uint32_t)n) {
+        w.width = UINT32_MAX; /* the whole turn: every value is below 2^32 - K */
+    } else {
+        const uint32_t j = width;
+        w.width = j * scale + ((uint32_t)first + j >= (uint32_t)n ? gap : 0u);
+    }
+    w.last = (uint32_t)first * scale + w.width - 1u;
+    return w;
+}
+
+/*
  * The counts of a joint of @p n counts a turn whose binary angle b has
  * b - start_bam < width_bam: from where the angles reach start_bam to where
  * they reach its end, modulo the turn.
@@ -102,25 +135,23 @@ static struct monitor_window window_of(uint32_t start_bam, uint32_t width_bam, i
     const uint32_t to = from + width_bam;
     const int32_t first = first_count_from(from, bam0, n, rad_per_count);
     const int32_t end = first_count_from(to, bam0, n, rad_per_count);
-    struct monitor_window w;
-    w.start_counts = first < n ? first : 0;
+    const int32_t start = first < n ? first : 0;
+    uint32_t width;
     if (width_bam == 0u) {
-        w.width_counts = 0u;
+        width = 0u;
     } else if (to >= from) {
-        w.width_counts = (uint32_t)(end - first);
+        width = (uint32_t)(end - first);
     } else {
         /* The window holds the binary angle of count 0: it wraps. */
-        w.width_counts = (uint32_t)(n - first + end);
+        width = (uint32_t)(n - first + end);
     }
-    return w;
+    return window_scaled(start, width, n, count_scale_of(n));
 }
 
-/* Whether the count @p c is in @p w of a joint of @p n counts a turn. */
-static bool in_window(int32_t c, const struct monitor_window *w, int32_t n)
+/* Whether the count @p c, in [0, n), is in @p w of a joint of count scale @p scale. */
+static bool in_window(int32_t c, const struct monitor_window *w, uint32_t scale)
 {
-    int32_t d = c - w->start_counts; /* both in [0, n) */
-    d = d < 0 ? d + n : d;
-    return (uint32_t)d < w->width_counts;
+    return w->last - (uint32_t)c * scale < w->width; /* one multiply-subtract */
 }
 
 /* Watch the whole of (-1 rad, +1 rad) around the index: the side is not known. */
@@ -140,11 +171,11 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
         m->stall_steps[k] = 0u;
     }
     m->timers_running = false;
+    m->still_fast = false;
     m->limits.dt_s = 0.0f; /* made by the first step */
     m->residual_steps = 0u;
     m->saturation_steps = 0u;
-    m->link_steps = 0u;
-    m->link_armed = false;
+    m->link_count = 0u; /* not armed */
     /* Open intervals: the first binary angle past the band, up to the last short of 1 rad. */
     const uint32_t band_bam = bam_of(c->index_band_rad);
     const uint32_t one_bam = bam_of(1.0f);
@@ -158,6 +189,7 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
         const int32_t n = (int32_t)c->steer_counts_per_rev[i];
         const float rad_per_count = c->steer_rad_per_count[i];
         x->counts_per_rev = n;
+        x->count_scale = count_scale_of(n);
         x->pos = window_of(index_bam + side_pos_bam, side_w_bam, n, rad_per_count);
         x->neg = window_of(index_bam + side_neg_bam, side_w_bam, n, rad_per_count);
         x->both = window_of(index_bam + side_neg_bam, side_w_bam + (side_pos_bam - side_neg_bam), n,
@@ -168,7 +200,7 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
         x->missing = 0u;
         index_watch_unknown(x);
         if (!x->homed) {
-            x->watch.width_counts = 0u; /* not before the chain is homed */
+            x->watch.width = 0u; /* not before the chain is homed */
             m->all_homed = false;
         }
     }
@@ -223,6 +255,8 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
         const float level = c->stall_torque_nm[k];
         l->stall_torque_bound[k] = level >= 0.0f ? abs_bits2(level) : 0u;
     }
+    l->residual_max_m_s = c->residual_max_m_s;
+    l->saturation_scale = c->saturation_scale;
     l->stuck_steps = steps_of(c->stuck_time_s, dt_s);
     l->stall_steps = steps_of(c->stall_time_s, dt_s);
     l->residual_steps = steps_of(c->residual_time_s, dt_s);
@@ -265,8 +299,10 @@ static uint32_t index_pulse(struct monitor *m, const struct monitor_config *c,
 static uint32_t index_side_event(const struct monitor_config *c, struct monitor_index *x,
                                  int32_t count)
 {
-    const int32_t n = x->counts_per_rev;
-    const int8_t side = in_window(count, &x->pos, n) ? 1 : in_window(count, &x->neg, n) ? -1 : 0;
+    const uint32_t scale = x->count_scale;
+    const int8_t side = in_window(count, &x->pos, scale)   ? 1
+                        : in_window(count, &x->neg, scale) ? -1
+                                                           : 0;
     uint32_t faults = 0u;
     if (side == 0) {
         return 0u; /* in the band: the unknown side's window only */
@@ -293,6 +329,7 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     }
     /* Each limit minus what it bounds, or-ed: negative once any value is over its limit. */
     int32_t margin = 0;
+    bool still_fast = false;
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
         /* The estimator's wrap-safe difference of this step's 16-bit counter reading. */
         const int32_t delta = est->delta_counts[k];
@@ -308,16 +345,31 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
             const int32_t change = delta - last;
             margin |= l->reversal_max_counts[k] - (change < 0 ? -change : change);
         }
+        /* The stuck check's pre-test for monitor_outputs(), here where the count is at
+         * hand: a still counter whose fit rate may be above the stuck rate. */
+        if (delta == 0) {
+            const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
+            still_fast |= abs_bits2(fit_rad_s) >= l->stuck_rate_bound;
+        }
     }
+    m->still_fast = still_fast;
     uint32_t faults = margin < 0 ? MONITOR_FAULT_GLITCH : 0u;
     if ((flags & MONITOR_INPUT_ESTOP) != 0u) {
         faults |= MONITOR_FAULT_ESTOP;
     }
     if ((flags & MONITOR_INPUT_HEARTBEAT) != 0u) {
-        m->link_armed = true;
-        m->link_steps = 0u;
-    } else if (m->link_armed && persists(&m->link_steps, true, l->link_steps)) {
-        faults |= MONITOR_FAULT_LINK;
+        m->link_count = 1u; /* armed, no period of silence */
+    } else {
+        /* persists() on the periods n = link_count - 1, armed only (0 - 1 is above every
+         * limit: not armed never counts nor times out). */
+        uint32_t n1 = m->link_count;
+        if (n1 - 1u < l->link_steps) {
+            n1++; /* saturates at the limit: never wraps */
+            m->link_count = n1;
+        }
+        if (n1 > l->link_steps) {
+            faults |= MONITOR_FAULT_LINK;
+        }
     }
     /* Bits 1, 3, 5: the steering joints' index pulses (rare: one a turn). */
     if ((index_flags & 0x2au) != 0u) {
@@ -331,14 +383,9 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     for (unsigned i = 0; i < 3; i++) {
         struct monitor_index *x = &m->index[i];
         const int32_t count = est->steer_count[i];
-        if (in_window(count, &x->watch, x->counts_per_rev)) {
+        if (in_window(count, &x->watch, x->count_scale)) {
             faults |= index_side_event(c, x, count);
         }
-    }
-    /* Until every steering angle is known the fit's residual means nothing. */
-    if (persists(&m->residual_steps, m->all_homed && est->residual_m_s > c->residual_max_m_s,
-                 l->residual_steps)) {
-        faults |= MONITOR_FAULT_RESIDUAL;
     }
     /*
      * The fit checks its result: a non-finite input or state leaves valid false
@@ -347,25 +394,43 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
      * The pose is kept state (its start, its sums): a NaN or an infinity in it
      * makes the sum non-finite (inf - inf is NaN).
      */
-    if (!est->valid || !fmath_isfinitef(est->pose[0] + est->pose[1] + est->pose[2])) {
+    if (!est->valid) {
         faults |= MONITOR_FAULT_NAN;
+    }
+    const float pose_sum = est->pose[0] + est->pose[1] + est->pose[2];
+    /*
+     * The residual and the pose in one compare first: pose_sum times 0 is +-0
+     * for a finite sum and NaN else, and adding +-0 to a residual that is not
+     * NaN leaves how it compares. At most the level, then, the sum is finite
+     * and the residual not above its level: the timer stops (most steps);
+     * otherwise both tests as they are.
+     */
+    if (est->residual_m_s + pose_sum * 0.0f <= l->residual_max_m_s) {
+        m->residual_steps = 0u;
+    } else {
+        /* Until every steering angle is known the fit's residual means nothing. */
+        if (persists(&m->residual_steps, m->all_homed && est->residual_m_s > l->residual_max_m_s,
+                     l->residual_steps)) {
+            faults |= MONITOR_FAULT_RESIDUAL;
+        }
+        if (!fmath_isfinitef(pose_sum)) {
+            faults |= MONITOR_FAULT_NAN;
+        }
     }
     return faults;
 }
 
 /*
  * Whether no stuck or stall condition can hold: every counter that stood
- * still has a fit rate at most the stuck rate, and every |torque| is below
- * its stall level (a NaN is neither: joint_checks() decides).
+ * still has a fit rate at most the stuck rate (monitor_estimate() found no
+ * still_fast), and every |torque| is below its stall level (a NaN is neither:
+ * joint_checks() decides).
  */
-static bool joints_quiet(const struct monitor_limits *l, const struct estimator *est,
-                         const float torque_nm[ACTUATOR_NPOWERED])
+static bool joints_quiet(const struct monitor *m, const float torque_nm[ACTUATOR_NPOWERED])
 {
-    for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
-        const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
-        if (abs_bits2(fit_rad_s) >= l->stuck_rate_bound && est->delta_counts[k] == 0) {
-            return false;
-        }
+    const struct monitor_limits *l = &m->limits;
+    if (m->still_fast) {
+        return false;
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         if (abs_bits2(torque_nm[k]) >= l->stall_torque_bound[k]) {
@@ -415,7 +480,7 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
     if (!fmath_isfinitef(output_sum)) {
         faults |= MONITOR_FAULT_NAN;
     }
-    if (persists(&m->saturation_steps, limit_scale < c->saturation_scale, l->saturation_steps)) {
+    if (persists(&m->saturation_steps, limit_scale < l->saturation_scale, l->saturation_steps)) {
         faults |= MONITOR_FAULT_SATURATION;
     }
     if (!motors_on || !m->all_homed) {
@@ -432,7 +497,7 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
     }
     /* With no timer running, a step in which every counter moved and every torque is
      * below its stall level can start none: nothing to do (most steps). */
-    if (m->timers_running || !joints_quiet(l, est, torque_nm)) {
+    if (m->timers_running || !joints_quiet(m, torque_nm)) {
         faults |= joint_checks(m, c, est, torque_nm);
     }
     return faults;

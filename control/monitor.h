@@ -85,6 +85,9 @@ struct monitor_limits {
      */
     uint32_t stuck_rate_bound;
     uint32_t stall_torque_bound[ACTUATOR_NPOWERED];
+    /* Copies of monitor_config's, next to the rest of a step's (fewer address computations). */
+    float residual_max_m_s;
+    float saturation_scale;
 };
 
 /*
@@ -93,16 +96,22 @@ struct monitor_limits {
  * steering count's binary angle is that of its angle (estimator_count_angle_rad()).
  * The binary angles grow with the count through one turn, so a window's
  * counts are one run of counts modulo the turn: made once from the binary
- * angles, they let a step test the estimator's count as it is.
+ * angles, they let a step test the estimator's count as it is. A step scales
+ * the count c, in [0, n), by the chain's count_scale K = floor(2^32 / n): the
+ * scaled counts keep their order through the turn, so that the run is one
+ * range of 32-bit values modulo 2^32, and c is in the window where
+ * last - c K < width (unsigned, modulo 2^32; monitor.c's window_scaled()).
  */
 struct monitor_window {
-    int32_t start_counts;  /**< its first count, [0, counts_per_rev) ... */
-    uint32_t width_counts; /**< ... and the number of counts in it */
+    uint32_t last;  /**< width - 1 above the scaled first count (modulo 2^32) ... */
+    uint32_t width; /**< ... and the scaled value, from the first count's, just past the
+                         run (0: no count) */
 };
 
 struct monitor_index {
     struct monitor_window watch; /**< the counts that change the side; none while not homed */
-    int32_t counts_per_rev;      /**< of the steering joint */
+    int32_t counts_per_rev;      /**< of the steering joint, n */
+    uint32_t count_scale;        /**< K = floor(2^32 / n) (monitor_window) */
     int32_t offset_counts;       /**< the steering offset after the last index pulse */
     int8_t side;                 /**< -1, +1: which side of the index angle; 0 unknown */
     bool homed;                  /**< the estimator's homed flag after the last index pulse */
@@ -121,9 +130,13 @@ struct monitor {
     uint32_t stall_steps[ACTUATOR_NPOWERED];
     uint32_t residual_steps;
     uint32_t saturation_steps;
-    uint32_t link_steps;
+    /** the link timer: 0 before the first heartbeat (not armed), then 1 + the periods
+     * since the last one, up to 1 + limits.link_steps */
+    uint32_t link_count;
     bool timers_running; /**< a stuck_steps or stall_steps is not zero */
-    bool link_armed;
+    /** this step's: a counter stood still while |its fit rate| may be above the stuck
+     * rate (stuck_rate_bound; set by monitor_estimate(), read by monitor_outputs()) */
+    bool still_fast;
     bool all_homed; /**< every steering angle known (changes only at an index pulse) */
     struct monitor_index index[3];
 };
@@ -168,7 +181,9 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
  * @param output_sum   the sum of every value the step computed (operational
  *                     force, torques, duties): not finite if any of them is not
  * @param limit_scale  the drive's scale, 1 = unlimited
- * The period is the one monitor_estimate() was given this step.
+ * The period is the one monitor_estimate() was given this step, and @p est
+ * the estimator it was given, unchanged since (the stuck check's pre-test on
+ * the counts and the fit is monitor_estimate()'s).
  * @return MONITOR_FAULT_* found. Context: the control step.
  */
 uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *c,
