@@ -10,7 +10,7 @@ set -u
 bin=$1
 elf=$2
 # The budget: at most 2000 instructions a step with the default robot
-# (docs/step-cost.md); this run is the circle, the other modes are measured there.
+# (docs/step-cost.md), in the circle below and in the costliest modes after it.
 budget=${PIL_INSN_BUDGET:-2000}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -50,6 +50,25 @@ else
 fi
 out=$("$bin" replay "$tmp/short.oclog" --check 2>&1) && echo "$out" | grep -q "steps=1000 mismatches=0" &&
     ok "fresh log replays: $out" || bad "fresh log replay: $out"
+
+# The budget holds in the modes with the costliest steps (docs/step-cost.md):
+# velocity ramps on every axis, a STOP taken during one, an index pulse in a
+# ramp, homing with a caster still unknown. Each log replays bit-exactly.
+for mode in "--velocity -1,0.5,-2 --stop-at 1.5 --duration 2" \
+    "--velocity 1,1,2 --stop-at 0.5 --duration 1" \
+    "--velocity -1,-0.002,-0.5 --stop-at 1.2 --duration 1.3" \
+    "--trajectory ellipse --home yes --initial-phi -3,-3,-20 --duration 0.5"; do
+    # shellcheck disable=SC2086
+    res=$("$bin" hil --qemu "$elf" $mode --out "$tmp/mode.oclog" 2>&1)
+    insns=$(echo "$res" | sed -n 's/.*isr_insns_max=\([0-9]*\).*/\1/p')
+    rep=$("$bin" replay "$tmp/mode.oclog" --check 2>&1)
+    if [ -n "$insns" ] && [ "$insns" -gt 100 ] && [ "$insns" -le "$budget" ] &&
+        echo "$rep" | grep -q "mismatches=0"; then
+        ok "hil $mode: isr_insns_max=$insns within $budget, $rep"
+    else
+        bad "hil $mode: isr_insns_max=${insns:-none} (budget $budget), $rep: $res"
+    fi
+done
 
 # The firmware in QEMU drives the MuJoCo robot (issue 8) too.
 res=$("$bin" hil --qemu "$elf" --plant mujoco --trajectory circle --duration 1 --out "$tmp/mj.oclog" 2>&1)
