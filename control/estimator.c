@@ -274,7 +274,8 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         est->steer_count[i] = steer_count_of(est, config, i);
     }
     steer_trig(&est->trig, config, est);
-    kin_geometry_build(model, &est->trig, &est->geom);
+    struct kin_grams all;
+    kin_geometry_build_grams(model, &est->trig, &est->geom, &all);
 
     struct kin_ls ls;
     /*
@@ -283,8 +284,8 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
      */
     const unsigned n_homed = (unsigned)est->steer_homed[0] + (unsigned)est->steer_homed[1] +
                              (unsigned)est->steer_homed[2];
-    kin_ls_prepare(model, &est->geom, config->steer_weight, n_homed == 2u ? est->steer_homed : NULL,
-                   &ls);
+    kin_ls_prepare(model, &est->geom, &all, config->steer_weight,
+                   n_homed == 2u ? est->steer_homed : NULL, &ls);
     /*
      * Odometry from the exact count increments (no observer lag): the same
      * least squares gives the body-frame displacement of this step, applied

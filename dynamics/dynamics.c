@@ -13,27 +13,19 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
                                 const float nu[3], const float rates[ROBOT_NCHAIN][3],
                                 float i_uu[SYM3_N], float h[3])
 {
+    /* The geometry's I_uu, built with it (kin_geometry::inertia). */
+    for (int k = 0; k < SYM3_N; k++) {
+        i_uu[k] = geom->inertia[k];
+    }
     const float m_p = model->m_platform_kg;
-    i_uu[SYM3_00] = m_p;
-    i_uu[SYM3_01] = 0.0f;
-    i_uu[SYM3_02] = 0.0f;
-    i_uu[SYM3_11] = m_p;
-    i_uu[SYM3_12] = 0.0f;
-    i_uu[SYM3_22] = model->i_platform_z_kgm2;
     /* The platform's acceleration in body components carries w x v. */
     h[0] = -m_p * nu[2] * nu[1];
     h[1] = m_p * nu[2] * nu[0];
     h[2] = 0.0f;
 
     if (model->wheel_dynamics) {
-        /* sum_i I_eta g_eta g_eta^T + I_theta g_theta g_theta^T + I_phi g_phi g_phi^T */
-        const struct kin_grams *g = &geom->all;
         /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
         const bool steer_rotor = model->i_phi_kgm2 != 0.0f;
-        for (int k = 0; k < SYM3_N; k++) {
-            const float wheel = model->i_eta_kgm2 * g->eta[k] + model->i_theta_kgm2 * g->theta[k];
-            i_uu[k] += steer_rotor ? wheel + model->i_phi_kgm2 * g->phi[k] : wheel;
-        }
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
             /*
              * Velocity-product joint accelerations (dG_inv/dphi phi_dot) nu,

@@ -163,8 +163,34 @@ static inline void theta_xy_from_eta(float rows_sq, struct kin_grams *sum)
     sum->theta[SYM3_11] = rows_sq * sum->eta[SYM3_00];
 }
 
-void kin_geometry_build(const struct robot_model *model, const struct kin_trig *trig,
-                        struct kin_geometry *geom)
+/*
+ * I_uu (dynamics.h) from the grams @p all over the three chains: the
+ * platform's mass and inertia plus each joint's inertia times its gram.
+ */
+static inline void geometry_inertia(const struct robot_model *model, const struct kin_grams *all,
+                                    float i_uu[SYM3_N])
+{
+    const float m_p = model->m_platform_kg;
+    const float platform[SYM3_N] = {m_p, 0.0f, 0.0f, m_p, 0.0f, model->i_platform_z_kgm2};
+    if (!model->wheel_dynamics) {
+        for (int k = 0; k < SYM3_N; k++) {
+            i_uu[k] = platform[k];
+        }
+        return;
+    }
+    /* Locals: a store to @p i_uu might alias the model, forcing reloads. */
+    const float i_eta = model->i_eta_kgm2, i_theta = model->i_theta_kgm2;
+    const float i_phi = model->i_phi_kgm2;
+    /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
+    const bool steer_rotor = i_phi != 0.0f;
+    for (int k = 0; k < SYM3_N; k++) {
+        const float wheel = i_eta * all->eta[k] + i_theta * all->theta[k];
+        i_uu[k] = platform[k] + (steer_rotor ? wheel + i_phi * all->phi[k] : wheel);
+    }
+}
+
+void kin_geometry_build_grams(const struct robot_model *model, const struct kin_trig *trig,
+                              struct kin_geometry *geom, struct kin_grams *all)
 {
     float eta[ROBOT_NCHAIN][3], theta[ROBOT_NCHAIN][3];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
@@ -184,11 +210,12 @@ void kin_geometry_build(const struct robot_model *model, const struct kin_trig *
     chain_grams(eta[2], theta[2], &g);
     grams_add(&sum, &g);
     theta_xy_from_eta(rows_sq, &sum);
+    geometry_inertia(model, &sum, geom->inertia);
     /* Element by element: a struct copy would be a call to memcpy. */
     for (int k = 0; k < SYM3_N; k++) {
-        geom->all.eta[k] = sum.eta[k];
-        geom->all.theta[k] = sum.theta[k];
-        geom->all.phi[k] = sum.phi[k];
+        all->eta[k] = sum.eta[k];
+        all->theta[k] = sum.theta[k];
+        all->phi[k] = sum.phi[k];
     }
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         for (int a = 0; a < 3; a++) {
@@ -196,6 +223,13 @@ void kin_geometry_build(const struct robot_model *model, const struct kin_trig *
             geom->g_theta[i][a] = theta[i][a];
         }
     }
+}
+
+void kin_geometry_build(const struct robot_model *model, const struct kin_trig *trig,
+                        struct kin_geometry *geom)
+{
+    struct kin_grams all;
+    kin_geometry_build_grams(model, trig, geom, &all);
 }
 
 void kin_geometry_rates(const struct kin_geometry *geom, const float nu[3],
@@ -291,7 +325,8 @@ static inline void normal_of(const struct kin_grams *g, float steer_ratio_sq, fl
 }
 
 bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *geom,
-                    float steer_weight, const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls)
+                    const struct kin_grams *all, float steer_weight,
+                    const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls)
 {
     /*
      * Rows r g_theta (r theta_dot = e . v_A) and steer_weight d g_phi
@@ -313,11 +348,11 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     /* One inverse on each path: merged, the normal matrix would go through memory. */
     float normal[SYM3_N];
     if (ls->all_chains) {
-        normal_of(&geom->all, steer_ratio_sq, normal);
+        normal_of(all, steer_ratio_sq, normal);
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     } else {
         /* A chain left out (its steering angle unknown) contributes nothing. */
-        normal_of(&geom->all, steer_ratio_sq, normal);
+        normal_of(all, steer_ratio_sq, normal);
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
             if (!use_chain[i]) {
                 normal_less_chain(geom, i, steer_ratio_sq, normal);
@@ -553,8 +588,9 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
                     float *residual_m_s)
 {
     struct kin_geometry geom;
-    kin_geometry_build(model, trig, &geom);
+    struct kin_grams all;
+    kin_geometry_build_grams(model, trig, &geom, &all);
     struct kin_ls ls;
-    kin_ls_prepare(model, &geom, steer_weight, NULL, &ls);
+    kin_ls_prepare(model, &geom, &all, steer_weight, NULL, &ls);
     return kin_ls_solve(&ls, theta_dot_rad_s, phi_dot_rad_s, nu, residual_m_s, NULL);
 }

@@ -71,19 +71,34 @@ struct kin_grams {
  * Everything that depends on the steering angles alone, built once a step
  * for the estimator's fit, the dynamics and the distribution: each chain's
  * eta and theta rows of G_inv (its phi row is (0, 0, 1) - g_eta) and the
- * sums of the rows' outer products, of which the fit's normal matrix, I_uu
- * and the distribution's Gram matrix are weighted sums.
+ * weighted sums of the rows' outer products (struct kin_grams) that the
+ * distribution and the dynamics use. The fit's normal matrix, the third such
+ * sum, is formed from the grams themselves (kin_geometry_build_grams()).
  */
 struct kin_geometry {
     float g_eta[ROBOT_NCHAIN][3];   /**< as kin_inverse_jacobian()'s KIN_ETA row */
     float g_theta[ROBOT_NCHAIN][3]; /**< its KIN_THETA row */
-    struct kin_grams all;           /**< over all three chains */
-    float driven_gram[SYM3_N];      /**< G_a^T G_a: theta and phi rows of chains 1 and 2 */
+    /**
+     * I_uu of the model the geometry was built for (dynamics.h), packed: the
+     * platform's mass and inertia plus sum I_eta g_eta g_eta^T + I_theta
+     * g_theta g_theta^T (+ I_phi g_phi g_phi^T with a steering rotor), over
+     * all three chains; the platform's alone without wheel dynamics. Built
+     * here, where the grams are at hand, so that they need not be stored.
+     */
+    float inertia[SYM3_N];
+    float driven_gram[SYM3_N]; /**< G_a^T G_a: theta and phi rows of chains 1 and 2 */
 };
 
-/** Build @p geom at the steering angles of @p trig. Context: ISR-safe. */
+/** Build @p geom at the steering angles of @p trig for @p model. Context: ISR-safe. */
 void kin_geometry_build(const struct robot_model *model, const struct kin_trig *trig,
                         struct kin_geometry *geom);
+
+/**
+ * kin_geometry_build(), also giving the grams over all three chains in
+ * @p all (for kin_ls_prepare()). Context: ISR-safe.
+ */
+void kin_geometry_build_grams(const struct robot_model *model, const struct kin_trig *trig,
+                              struct kin_geometry *geom, struct kin_grams *all);
 
 /**
  * Joint rates (rates[chain][kin_joint], rad/s) of body velocity @p nu at the
@@ -169,7 +184,8 @@ struct kin_ls {
 };
 
 /**
- * Build the fit of kin_forward_ls() at the configuration @p geom once, so
+ * Build the fit of kin_forward_ls() at the configuration @p geom, whose grams
+ * over all three chains are @p all (kin_geometry_build_grams()), once, so
  * that the control step solves it for the rates and for the odometry
  * increments without building the normal matrix twice.
  * @param use_chain  NULL: all three chains; otherwise the chains to fit (a
@@ -179,7 +195,8 @@ struct kin_ls {
  * @return ls->ok. Context: ISR-safe.
  */
 bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *geom,
-                    float steer_weight, const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls);
+                    const struct kin_grams *all, float steer_weight,
+                    const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls);
 
 /**
  * Solve a prepared fit; arguments and result as kin_forward_ls().

@@ -314,7 +314,8 @@ static void geometry_matches_the_inverse_jacobians(void **state)
         struct kin_trig trig;
         kin_trig_from_phi(&trig, phi);
         struct kin_geometry geom;
-        kin_geometry_build(&model, &trig, &geom);
+        struct kin_grams all;
+        kin_geometry_build_grams(&model, &trig, &geom, &all);
         double eta[SYM3_N] = {0}, theta[SYM3_N] = {0}, phi_sum[SYM3_N] = {0};
         double driven[SYM3_N] = {0};
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
@@ -339,9 +340,9 @@ static void geometry_matches_the_inverse_jacobians(void **state)
         for (int m = 0; m < SYM3_N; m++) {
             /* relative to the entries' scale, 1/d^2 = 1600 */
             const double scale = 1600.0;
-            worst_gram = fmax(worst_gram, fabs((double)geom.all.eta[m] - eta[m]) / scale);
-            worst_gram = fmax(worst_gram, fabs((double)geom.all.theta[m] - theta[m]) / scale);
-            worst_gram = fmax(worst_gram, fabs((double)geom.all.phi[m] - phi_sum[m]) / scale);
+            worst_gram = fmax(worst_gram, fabs((double)all.eta[m] - eta[m]) / scale);
+            worst_gram = fmax(worst_gram, fabs((double)all.theta[m] - theta[m]) / scale);
+            worst_gram = fmax(worst_gram, fabs((double)all.phi[m] - phi_sum[m]) / scale);
             worst_gram = fmax(worst_gram, fabs((double)geom.driven_gram[m] - driven[m]) / scale);
         }
         float rates[ROBOT_NCHAIN][3], fit[ROBOT_NCHAIN][3];
@@ -368,14 +369,15 @@ static void fit_without_a_chain_counts_its_measurements_as_residual(void **state
     struct kin_trig trig;
     kin_trig_from_phi(&trig, phi);
     struct kin_geometry geom;
-    kin_geometry_build(&model, &trig, &geom);
+    struct kin_grams all;
+    kin_geometry_build_grams(&model, &trig, &geom, &all);
     float rates[ROBOT_NCHAIN][3];
     kin_inverse(&model, &trig, nu, rates);
     const float theta_dot[3] = {rates[0][KIN_THETA], rates[1][KIN_THETA], rates[2][KIN_THETA]};
     const float phi_dot[3] = {rates[0][KIN_PHI], rates[1][KIN_PHI], rates[2][KIN_PHI]};
     const bool use[3] = {true, true, false};
     struct kin_ls ls;
-    assert_true(kin_ls_prepare(&model, &geom, 0.1f, use, &ls));
+    assert_true(kin_ls_prepare(&model, &geom, &all, 0.1f, use, &ls));
     float est[3], residual, fit[ROBOT_NCHAIN][3];
     assert_true(kin_ls_solve(&ls, theta_dot, phi_dot, est, &residual, fit));
     /*
@@ -417,10 +419,11 @@ static void fused_pair_solve_gives_the_bits_of_two_solves(void **state)
         struct kin_trig trig;
         kin_trig_from_phi(&trig, phi);
         struct kin_geometry geom;
-        kin_geometry_build(&model, &trig, &geom);
+        struct kin_grams all;
+        kin_geometry_build_grams(&model, &trig, &geom, &all);
         const bool use[3] = {n % 3 != 0, true, n % 3 != 1};
         struct kin_ls ls;
-        kin_ls_prepare(&model, &geom, 0.1f, n % 2 == 0 ? NULL : use, &ls);
+        kin_ls_prepare(&model, &geom, &all, 0.1f, n % 2 == 0 ? NULL : use, &ls);
         /* Both paths: every chain (the branch-free one) and one chain left out (homing). */
         assert_int_equal(ls.all_chains, n % 2 == 0 || n % 3 == 2);
         float nu_a[3], res_a, rates_a[3][3], disp_a[3];
