@@ -57,10 +57,12 @@ struct estimator_config {
      * reduces the float angle, fmath_sincosf(), instead of the count) */
     int32_t quarter_counts[ACTUATOR_NJOINT];
     float rad_per_count[ACTUATOR_NJOINT];
-    struct estimator_trig_table steer_trig; /**< the steering angles' sin/cos (above) */
     float steer_index_rad[ROBOT_NCHAIN];
     float observer_bandwidth_rad_s; /**< w_n, capped per step at ESTIMATOR_MAX_WN_DT / dt */
     float steer_weight;             /**< weight of the steering rows in the fits (kin_forward_ls) */
+    /** the steering angles' sin/cos (above); last: the fields before it stay
+     * within a load's offset of the struct's start */
+    struct estimator_trig_table steer_trig;
 };
 
 /** One joint's observer. */
