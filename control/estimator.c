@@ -308,7 +308,11 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
          * Stored unconditionally: in range, the wrap returns its argument.
          */
         est->pose[2] = fmath_wrap_pi(est->pose[2]);
-        fmath_sincosf_near(est->pose[2], &est->sin_heading, &est->cos_heading);
+        /* Into locals: a store to est might alias the sine table, forcing a reload. */
+        float sin_heading, cos_heading;
+        fmath_sincosf_near(est->pose[2], &sin_heading, &cos_heading);
+        est->sin_heading = sin_heading;
+        est->cos_heading = cos_heading;
     } else {
         est->valid = false;
     }
