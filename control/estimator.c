@@ -166,6 +166,17 @@ static void steer_trig(struct kin_trig *trig, const struct estimator_config *con
     }
 }
 
+/*
+ * While homing, a caster whose angle is not yet known would poison the fit:
+ * it is left out once the other two are known (estimator::fit_one_out).
+ */
+static bool two_homed(const struct estimator *est)
+{
+    const unsigned n_homed = (unsigned)est->steer_homed[0] + (unsigned)est->steer_homed[1] +
+                             (unsigned)est->steer_homed[2];
+    return n_homed == 2u;
+}
+
 void estimator_init(struct estimator *est, const struct estimator_config *config,
                     const uint16_t counts[ACTUATOR_NJOINT], const float pose[3],
                     const float known_phi_rad[ROBOT_NCHAIN])
@@ -192,6 +203,7 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
         }
         est->steer_count[i] = steer_count_of(est, config, i);
     }
+    est->fit_one_out = two_homed(est);
     steer_trig(&est->trig, config, est);
     est->gains_dt_s = 0.0f;
     for (int a = 0; a < 3; a++) {
@@ -220,6 +232,7 @@ static void home_on_index(struct estimator *est, const struct estimator_config *
         floor_counts(fmath_wrap_pi(config->steer_index_rad[i]) / config->rad_per_count[k]);
     est->steer_offset_counts[i] = wrap_counts(index_c - pos_at_index, n);
     est->steer_homed[i] = true;
+    est->fit_one_out = two_homed(est);
 }
 
 void estimator_update(struct estimator *est, const struct estimator_config *config,
@@ -278,14 +291,8 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
     kin_geometry_build_grams(model, &est->trig, &est->geom, &all);
 
     struct kin_ls ls;
-    /*
-     * While homing, a caster whose angle is not yet known would poison the
-     * fit: leave it out once the other two are known.
-     */
-    const unsigned n_homed = (unsigned)est->steer_homed[0] + (unsigned)est->steer_homed[1] +
-                             (unsigned)est->steer_homed[2];
     kin_ls_prepare(model, &est->geom, &all, config->steer_weight,
-                   n_homed == 2u ? est->steer_homed : NULL, &ls);
+                   est->fit_one_out ? est->steer_homed : NULL, &ls);
     /*
      * Odometry from the exact count increments (no observer lag): the same
      * least squares gives the body-frame displacement of this step, applied

@@ -82,6 +82,9 @@ struct estimator {
     struct estimator_joint joint[ACTUATOR_NJOINT];
     int32_t steer_offset_counts[ROBOT_NCHAIN]; /**< added to pos_counts to give phi */
     bool steer_homed[ROBOT_NCHAIN];
+    /** exactly two steering angles homed: the fit leaves the third chain out
+     * (kept with steer_homed, so that the step need not count them) */
+    bool fit_one_out;
     /** absolute steering angles as counts, [0, counts_per_rev): pos_counts plus
      * the offset (estimator_phi_rad() gives the angle) */
     int32_t steer_count[ROBOT_NCHAIN];
