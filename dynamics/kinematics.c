@@ -172,12 +172,11 @@ static inline void geometry_inertia(const struct robot_model *model, const struc
 {
     const float m_p = model->m_platform_kg;
     const float platform[SYM3_N] = {m_p, 0.0f, 0.0f, m_p, 0.0f, model->i_platform_z_kgm2};
-    if (!model->wheel_dynamics) {
-        for (int k = 0; k < SYM3_N; k++) {
-            i_uu[k] = platform[k];
-        }
-        return;
-    }
+    /*
+     * Without wheel dynamics the chain inertias are zero (robot_model_init()):
+     * the platform plus zero products is the platform's bits wherever the
+     * geometry is finite, so the flag needs no test here.
+     */
     /* Locals: a store to @p i_uu might alias the model, forcing reloads. */
     const float i_eta = model->i_eta_kgm2, i_theta = model->i_theta_kgm2;
     const float i_phi = model->i_phi_kgm2;
