@@ -195,6 +195,13 @@ void kin_geometry_build_grams(const struct robot_model *model, const struct kin_
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         chain_rows(model, trig, i, eta[i], theta[i]);
     }
+    /* Stored at once: stored after the grams, they were spilled and copied from the stack. */
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        for (int a = 0; a < 3; a++) {
+            geom->g_eta[i][a] = eta[i][a];
+            geom->g_theta[i][a] = theta[i][a];
+        }
+    }
     /* (d/r)^2: theta_0 = -(d/r) eta_1 and theta_1 = (d/r) eta_0 (chain_rows()) */
     const float rows_sq = model->d_over_r * model->d_over_r;
     struct kin_grams sum, g;
@@ -215,12 +222,6 @@ void kin_geometry_build_grams(const struct robot_model *model, const struct kin_
         all->eta[k] = sum.eta[k];
         all->theta[k] = sum.theta[k];
         all->phi[k] = sum.phi[k];
-    }
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        for (int a = 0; a < 3; a++) {
-            geom->g_eta[i][a] = eta[i][a];
-            geom->g_theta[i][a] = theta[i][a];
-        }
     }
 }
 
