@@ -342,15 +342,15 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     ls->steer_sq_m2 = weighted_d * weighted_d;
     ls->steer_ratio_sq = steer_ratio_sq;
     ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        ls->use_chain[i] = use_chain == NULL || use_chain[i];
-    }
     /* One inverse on each path: merged, the normal matrix would go through memory. */
     float normal[SYM3_N];
     if (ls->all_chains) {
         normal_of(all, steer_ratio_sq, normal);
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     } else {
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            ls->use_chain[i] = use_chain[i];
+        }
         /* A chain left out (its steering angle unknown) contributes nothing. */
         normal_of(all, steer_ratio_sq, normal);
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
@@ -361,6 +361,12 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     }
     return ls->ok;
+}
+
+/* Whether the fit @p ls uses chain @p i (kin_ls::use_chain). */
+static inline bool chain_used(const struct kin_ls *ls, unsigned i)
+{
+    return ls->all_chains || ls->use_chain[i];
 }
 
 /*
@@ -441,7 +447,7 @@ static inline void ls_residual(const struct kin_ls *ls, const float theta_dot_ra
         const float theta_fit = vec3_dot(geom->g_theta[i], nu);
         const float phi_fit = nu[2] - eta_dot;
         /* A chain left out of the fit has zero rows: its measurements are all residual. */
-        const bool used = ls->use_chain[i];
+        const bool used = chain_used(ls, i);
         const float e_wheel = theta_dot_rad_s[i] - (used ? theta_fit : 0.0f);
         const float e_steer = phi_dot_rad_s[i] - (used ? phi_fit : 0.0f);
         /* Over r^2: the sum times r^2 is r^2 e_wheel^2 + (w d)^2 e_steer^2. */
@@ -474,7 +480,7 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
         ls_rhs_all(ls, geom, theta_dot_rad_s, phi_dot_rad_s, 1u, rhs);
     } else {
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-            if (ls->use_chain[i]) {
+            if (chain_used(ls, i)) {
                 ls_rhs(ls, geom->g_eta[i], geom->g_theta[i], theta_dot_rad_s[i], phi_dot_rad_s[i],
                        rhs);
             }
@@ -485,6 +491,21 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
         ls_residual(ls, theta_dot_rad_s, phi_dot_rad_s, nu, ok, residual_m_s, rates);
     }
     return ok;
+}
+
+/* kin_ls_solve_pair() of a failed fit (ls->ok false): two kin_ls_solve() calls' zeros. */
+static void ls_solve_pair_failed(float nu[3], float *residual_m_s, float rates[ROBOT_NCHAIN][3],
+                                 float disp[3], bool *disp_ok)
+{
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        nu[i] = 0.0f;
+        disp[i] = 0.0f;
+        for (int j = 0; j < 3; j++) {
+            rates[i][j] = 0.0f;
+        }
+    }
+    *residual_m_s = 0.0f;
+    *disp_ok = false;
 }
 
 /* kin_ls_solve_pair() with a chain left out (homing): two kin_ls_solve() calls. */
@@ -528,7 +549,11 @@ bool kin_ls_solve_pair(const struct kin_ls *restrict ls,
                        const float steps_rad[restrict 2 * ROBOT_NCHAIN], float disp[restrict 3],
                        bool *restrict disp_ok)
 {
-    if (!ls->all_chains || !ls->ok) {
+    if (!ls->ok) {
+        ls_solve_pair_failed(nu, residual_m_s, rates, disp, disp_ok);
+        return false;
+    }
+    if (!ls->all_chains) {
         return ls_solve_pair_some(ls, rates_rad_s, nu, residual_m_s, rates, steps_rad, disp,
                                   disp_ok);
     }

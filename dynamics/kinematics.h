@@ -178,8 +178,9 @@ struct kin_ls {
     float normal_inv[SYM3_N];
     float wheel_sq_m2, steer_sq_m2; /**< r^2 and (steer_weight d)^2 */
     float steer_ratio_sq;           /**< (steer_weight d / r)^2 */
+    /** the chains fitted; set only without all_chains (not read with it: every chain is) */
     bool use_chain[ROBOT_NCHAIN];
-    bool all_chains; /**< every use_chain true: the solves take their branch-free path */
+    bool all_chains; /**< every chain fitted: the solves take their branch-free path */
     bool ok;         /**< false: the normal matrix was not invertible (non-finite phi) */
 };
 
