@@ -22,7 +22,8 @@ struct dyn_terms {
 
 /**
  * I_uu and h at the configuration of @p jac and body velocity @p nu.
- * @param jac    the chains' inverse Jacobians (kin_jacobians_build())
+ * @param jac    the chains' inverse Jacobians (kin_jacobians_build()) for
+ *               @p model: its geometry carries the I_uu (kin_geometry::inertia)
  * @param rates  the joint rates kin_inverse() gives for @p nu (shared with
  *               the caller so that the inverse kinematics runs once a step)
  * Context: ISR-safe.
@@ -31,9 +32,9 @@ void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *j
                   const float nu[3], const float rates[ROBOT_NCHAIN][3], struct dyn_terms *terms);
 
 /**
- * dyn_evaluate() at the configuration @p geom (kin_geometry_build()): the
- * control step's route, which shares the geometry with the estimator and
- * the distribution. Context: ISR-safe.
+ * dyn_evaluate() at the configuration @p geom (kin_geometry_build() for
+ * @p model): the control step's route, which shares the geometry with the
+ * estimator and the distribution. Context: ISR-safe.
  */
 void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geometry *geom,
                            const float nu[3], const float rates[ROBOT_NCHAIN][3],

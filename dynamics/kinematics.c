@@ -292,14 +292,10 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
 }
 
 /*
- * The grams of the chains @p use_chain: the sums of all three less the
- * left-out chains' own terms (homing leaves out one). Out of line: inlined,
- * the compiler would keep every chain's products of the build for it.
- */
-/*
  * The normal matrix less chain @p i's own terms, theta theta^T + k phi phi^T
  * with k = (w d / r)^2: the fit without that chain (homing leaves out one
- * chain, whose steering angle is not yet known).
+ * chain, whose steering angle is not yet known). Out of line: inlined, the
+ * compiler would keep every chain's products of the build for it.
  */
 static __attribute__((noinline)) void normal_less_chain(const struct kin_geometry *geom, unsigned i,
                                                         float steer_ratio_sq, float normal[SYM3_N])

@@ -82,8 +82,9 @@ struct kin_geometry {
      * I_uu of the model the geometry was built for (dynamics.h), packed: the
      * platform's mass and inertia plus sum I_eta g_eta g_eta^T + I_theta
      * g_theta g_theta^T (+ I_phi g_phi g_phi^T with a steering rotor), over
-     * all three chains; the platform's alone without wheel dynamics. Built
-     * here, where the grams are at hand, so that they need not be stored.
+     * all three chains; the platform's alone without wheel dynamics (its
+     * inertias zero; NaN where the geometry is not finite). Built here,
+     * where the grams are at hand, so that they need not be stored.
      */
     float inertia[SYM3_N];
     float driven_gram[SYM3_N]; /**< G_a^T G_a: theta and phi rows of chains 1 and 2 */
