@@ -57,10 +57,12 @@ struct estimator_config {
      * reduces the float angle, fmath_sincosf(), instead of the count) */
     int32_t quarter_counts[ACTUATOR_NJOINT];
     float rad_per_count[ACTUATOR_NJOINT];
-    struct estimator_trig_table steer_trig; /**< the steering angles' sin/cos (above) */
     float steer_index_rad[ROBOT_NCHAIN];
     float observer_bandwidth_rad_s; /**< w_n, capped per step at ESTIMATOR_MAX_WN_DT / dt */
     float steer_weight;             /**< weight of the steering rows in the fits (kin_forward_ls) */
+    /** the steering angles' sin/cos (above); last: the fields before it stay
+     * within a load's offset of the struct's start */
+    struct estimator_trig_table steer_trig;
 };
 
 /** One joint's observer. */
@@ -80,6 +82,9 @@ struct estimator {
     struct estimator_joint joint[ACTUATOR_NJOINT];
     int32_t steer_offset_counts[ROBOT_NCHAIN]; /**< added to pos_counts to give phi */
     bool steer_homed[ROBOT_NCHAIN];
+    /** exactly two steering angles homed: the fit leaves the third chain out
+     * (kept with steer_homed, so that the step need not count them) */
+    bool fit_one_out;
     /** absolute steering angles as counts, [0, counts_per_rev): pos_counts plus
      * the offset (estimator_phi_rad() gives the angle) */
     int32_t steer_count[ROBOT_NCHAIN];

@@ -163,12 +163,44 @@ static inline void theta_xy_from_eta(float rows_sq, struct kin_grams *sum)
     sum->theta[SYM3_11] = rows_sq * sum->eta[SYM3_00];
 }
 
-void kin_geometry_build(const struct robot_model *model, const struct kin_trig *trig,
-                        struct kin_geometry *geom)
+/*
+ * I_uu (dynamics.h) from the grams @p all over the three chains: the
+ * platform's mass and inertia plus each joint's inertia times its gram.
+ */
+static inline void geometry_inertia(const struct robot_model *model, const struct kin_grams *all,
+                                    float i_uu[SYM3_N])
+{
+    const float m_p = model->m_platform_kg;
+    const float platform[SYM3_N] = {m_p, 0.0f, 0.0f, m_p, 0.0f, model->i_platform_z_kgm2};
+    /*
+     * Without wheel dynamics the chain inertias are zero (robot_model_init()):
+     * the platform plus zero products is the platform's bits wherever the
+     * geometry is finite, so the flag needs no test here.
+     */
+    /* Locals: a store to @p i_uu might alias the model, forcing reloads. */
+    const float i_eta = model->i_eta_kgm2, i_theta = model->i_theta_kgm2;
+    const float i_phi = model->i_phi_kgm2;
+    /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
+    const bool steer_rotor = i_phi != 0.0f;
+    for (int k = 0; k < SYM3_N; k++) {
+        const float wheel = i_eta * all->eta[k] + i_theta * all->theta[k];
+        i_uu[k] = platform[k] + (steer_rotor ? wheel + i_phi * all->phi[k] : wheel);
+    }
+}
+
+void kin_geometry_build_grams(const struct robot_model *model, const struct kin_trig *trig,
+                              struct kin_geometry *geom, struct kin_grams *all)
 {
     float eta[ROBOT_NCHAIN][3], theta[ROBOT_NCHAIN][3];
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
         chain_rows(model, trig, i, eta[i], theta[i]);
+    }
+    /* Stored at once: stored after the grams, they were spilled and copied from the stack. */
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        for (int a = 0; a < 3; a++) {
+            geom->g_eta[i][a] = eta[i][a];
+            geom->g_theta[i][a] = theta[i][a];
+        }
     }
     /* (d/r)^2: theta_0 = -(d/r) eta_1 and theta_1 = (d/r) eta_0 (chain_rows()) */
     const float rows_sq = model->d_over_r * model->d_over_r;
@@ -184,18 +216,20 @@ void kin_geometry_build(const struct robot_model *model, const struct kin_trig *
     chain_grams(eta[2], theta[2], &g);
     grams_add(&sum, &g);
     theta_xy_from_eta(rows_sq, &sum);
+    geometry_inertia(model, &sum, geom->inertia);
     /* Element by element: a struct copy would be a call to memcpy. */
     for (int k = 0; k < SYM3_N; k++) {
-        geom->all.eta[k] = sum.eta[k];
-        geom->all.theta[k] = sum.theta[k];
-        geom->all.phi[k] = sum.phi[k];
+        all->eta[k] = sum.eta[k];
+        all->theta[k] = sum.theta[k];
+        all->phi[k] = sum.phi[k];
     }
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        for (int a = 0; a < 3; a++) {
-            geom->g_eta[i][a] = eta[i][a];
-            geom->g_theta[i][a] = theta[i][a];
-        }
-    }
+}
+
+void kin_geometry_build(const struct robot_model *model, const struct kin_trig *trig,
+                        struct kin_geometry *geom)
+{
+    struct kin_grams all;
+    kin_geometry_build_grams(model, trig, geom, &all);
 }
 
 void kin_geometry_rates(const struct kin_geometry *geom, const float nu[3],
@@ -258,14 +292,10 @@ void kin_inverse_accel(const struct robot_model *model, const struct kin_trig *t
 }
 
 /*
- * The grams of the chains @p use_chain: the sums of all three less the
- * left-out chains' own terms (homing leaves out one). Out of line: inlined,
- * the compiler would keep every chain's products of the build for it.
- */
-/*
  * The normal matrix less chain @p i's own terms, theta theta^T + k phi phi^T
  * with k = (w d / r)^2: the fit without that chain (homing leaves out one
- * chain, whose steering angle is not yet known).
+ * chain, whose steering angle is not yet known). Out of line: inlined, the
+ * compiler would keep every chain's products of the build for it.
  */
 static __attribute__((noinline)) void normal_less_chain(const struct kin_geometry *geom, unsigned i,
                                                         float steer_ratio_sq, float normal[SYM3_N])
@@ -291,7 +321,8 @@ static inline void normal_of(const struct kin_grams *g, float steer_ratio_sq, fl
 }
 
 bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *geom,
-                    float steer_weight, const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls)
+                    const struct kin_grams *all, float steer_weight,
+                    const bool use_chain[ROBOT_NCHAIN], struct kin_ls *ls)
 {
     /*
      * Rows r g_theta (r theta_dot = e . v_A) and steer_weight d g_phi
@@ -307,17 +338,17 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     ls->steer_sq_m2 = weighted_d * weighted_d;
     ls->steer_ratio_sq = steer_ratio_sq;
     ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
-    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-        ls->use_chain[i] = use_chain == NULL || use_chain[i];
-    }
     /* One inverse on each path: merged, the normal matrix would go through memory. */
     float normal[SYM3_N];
     if (ls->all_chains) {
-        normal_of(&geom->all, steer_ratio_sq, normal);
+        normal_of(all, steer_ratio_sq, normal);
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     } else {
+        for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+            ls->use_chain[i] = use_chain[i];
+        }
         /* A chain left out (its steering angle unknown) contributes nothing. */
-        normal_of(&geom->all, steer_ratio_sq, normal);
+        normal_of(all, steer_ratio_sq, normal);
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
             if (!use_chain[i]) {
                 normal_less_chain(geom, i, steer_ratio_sq, normal);
@@ -326,6 +357,12 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
         ls->ok = sym3_inverse_inline(normal, ls->normal_inv);
     }
     return ls->ok;
+}
+
+/* Whether the fit @p ls uses chain @p i (kin_ls::use_chain). */
+static inline bool chain_used(const struct kin_ls *ls, unsigned i)
+{
+    return ls->all_chains || ls->use_chain[i];
 }
 
 /*
@@ -406,7 +443,7 @@ static inline void ls_residual(const struct kin_ls *ls, const float theta_dot_ra
         const float theta_fit = vec3_dot(geom->g_theta[i], nu);
         const float phi_fit = nu[2] - eta_dot;
         /* A chain left out of the fit has zero rows: its measurements are all residual. */
-        const bool used = ls->use_chain[i];
+        const bool used = chain_used(ls, i);
         const float e_wheel = theta_dot_rad_s[i] - (used ? theta_fit : 0.0f);
         const float e_steer = phi_dot_rad_s[i] - (used ? phi_fit : 0.0f);
         /* Over r^2: the sum times r^2 is r^2 e_wheel^2 + (w d)^2 e_steer^2. */
@@ -439,7 +476,7 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
         ls_rhs_all(ls, geom, theta_dot_rad_s, phi_dot_rad_s, 1u, rhs);
     } else {
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-            if (ls->use_chain[i]) {
+            if (chain_used(ls, i)) {
                 ls_rhs(ls, geom->g_eta[i], geom->g_theta[i], theta_dot_rad_s[i], phi_dot_rad_s[i],
                        rhs);
             }
@@ -450,6 +487,21 @@ bool kin_ls_solve(const struct kin_ls *ls, const float theta_dot_rad_s[ROBOT_NCH
         ls_residual(ls, theta_dot_rad_s, phi_dot_rad_s, nu, ok, residual_m_s, rates);
     }
     return ok;
+}
+
+/* kin_ls_solve_pair() of a failed fit (ls->ok false): two kin_ls_solve() calls' zeros. */
+static void ls_solve_pair_failed(float nu[3], float *residual_m_s, float rates[ROBOT_NCHAIN][3],
+                                 float disp[3], bool *disp_ok)
+{
+    for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        nu[i] = 0.0f;
+        disp[i] = 0.0f;
+        for (int j = 0; j < 3; j++) {
+            rates[i][j] = 0.0f;
+        }
+    }
+    *residual_m_s = 0.0f;
+    *disp_ok = false;
 }
 
 /* kin_ls_solve_pair() with a chain left out (homing): two kin_ls_solve() calls. */
@@ -493,7 +545,11 @@ bool kin_ls_solve_pair(const struct kin_ls *restrict ls,
                        const float steps_rad[restrict 2 * ROBOT_NCHAIN], float disp[restrict 3],
                        bool *restrict disp_ok)
 {
-    if (!ls->all_chains || !ls->ok) {
+    if (!ls->ok) {
+        ls_solve_pair_failed(nu, residual_m_s, rates, disp, disp_ok);
+        return false;
+    }
+    if (!ls->all_chains) {
         return ls_solve_pair_some(ls, rates_rad_s, nu, residual_m_s, rates, steps_rad, disp,
                                   disp_ok);
     }
@@ -553,8 +609,9 @@ bool kin_forward_ls(const struct robot_model *model, const struct kin_trig *trig
                     float *residual_m_s)
 {
     struct kin_geometry geom;
-    kin_geometry_build(model, trig, &geom);
+    struct kin_grams all;
+    kin_geometry_build_grams(model, trig, &geom, &all);
     struct kin_ls ls;
-    kin_ls_prepare(model, &geom, steer_weight, NULL, &ls);
+    kin_ls_prepare(model, &geom, &all, steer_weight, NULL, &ls);
     return kin_ls_solve(&ls, theta_dot_rad_s, phi_dot_rad_s, nu, residual_m_s, NULL);
 }
