@@ -91,7 +91,11 @@ void estimator_configure(struct estimator_config *config, const struct actuator_
         config->rad_per_count[k] = TWO_PI_F / cpr;
     }
     for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
+        const unsigned k = 2u * i + 1u;
         config->steer_index_rad[i] = act->steer_index_rad[i];
+        config->steer_index_count[i] = wrap_counts(
+            floor_counts(fmath_wrap_pi(act->steer_index_rad[i]) / config->rad_per_count[k]),
+            config->counts_per_rev[k]);
     }
     config->observer_bandwidth_rad_s = bandwidth_rad_s;
     config->steer_weight = ESTIMATOR_STEER_WEIGHT;
@@ -226,11 +230,12 @@ static void home_on_index(struct estimator *est, const struct estimator_config *
 {
     const unsigned k = 2u * i + 1u;
     const int32_t n = config->counts_per_rev[k];
+    /* The counts since the latch are a step's few: most often one test. */
     const int32_t pos_at_index =
-        wrap_counts(est->joint[k].pos_counts - counter_delta(count_now, index_count), n);
-    const int32_t index_c =
-        floor_counts(fmath_wrap_pi(config->steer_index_rad[i]) / config->rad_per_count[k]);
-    est->steer_offset_counts[i] = wrap_counts(index_c - pos_at_index, n);
+        wrap_near(est->joint[k].pos_counts - counter_delta(count_now, index_count), n);
+    /* Both in [0, n): the difference needs at most one turn added. */
+    const int32_t offset = config->steer_index_count[i] - pos_at_index;
+    est->steer_offset_counts[i] = offset < 0 ? offset + n : offset;
     est->steer_homed[i] = true;
     est->fit_one_out = two_homed(est);
 }

@@ -58,6 +58,9 @@ struct estimator_config {
     int32_t quarter_counts[ACTUATOR_NJOINT];
     float rad_per_count[ACTUATOR_NJOINT];
     float steer_index_rad[ROBOT_NCHAIN];
+    /** the count whose interval holds steer_index_rad (wrapped to [-pi, pi)), in
+     * [0, counts_per_rev): where an index pulse puts the steering count */
+    int32_t steer_index_count[ROBOT_NCHAIN];
     float observer_bandwidth_rad_s; /**< w_n, capped per step at ESTIMATOR_MAX_WN_DT / dt */
     float steer_weight;             /**< weight of the steering rows in the fits (kin_forward_ls) */
     /** the steering angles' sin/cos (above); last: the fields before it stay

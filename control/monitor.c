@@ -154,6 +154,22 @@ static bool in_window(int32_t c, const struct monitor_window *w, uint32_t scale)
     return w->last - (uint32_t)c * scale < w->width; /* one multiply-subtract */
 }
 
+/*
+ * For a count tolerance @p tol, the whole number w such that, for every whole
+ * count m >= 0, m > w exactly when m > tol: floor(tol) within the int32
+ * range; INT32_MAX (never) for NaN, as no count compares above it.
+ */
+static int32_t whole_counts_below(float tol)
+{
+    if (tol != tol || tol >= 2147483520.0f) {
+        return INT32_MAX; /* NaN, or beyond any count */
+    }
+    if (tol < 0.0f) {
+        return -1; /* every count is above */
+    }
+    return (int32_t)tol; /* truncation is the floor for tol >= 0 */
+}
+
 /* Watch the whole of (-1 rad, +1 rad) around the index: the side is not known. */
 static void index_watch_unknown(struct monitor_index *x)
 {
@@ -195,6 +211,7 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
         x->both = window_of(index_bam + side_neg_bam, side_w_bam + (side_pos_bam - side_neg_bam), n,
                             rad_per_count);
         x->offset_counts = est->steer_offset_counts[i];
+        x->tolerance_counts = whole_counts_below(c->index_tolerance_counts);
         x->homed = est->steer_homed[i];
         x->seen = false;
         x->missing = 0u;
@@ -268,16 +285,17 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
  * The index pulse of chain @p i: the estimator re-homes on every one, so an
  * offset that moved is a count slip.
  */
-static uint32_t index_pulse(struct monitor *m, const struct monitor_config *c,
-                            const struct estimator *est, unsigned i)
+static uint32_t index_pulse(struct monitor *m, const struct estimator *est, unsigned i)
 {
     struct monitor_index *x = &m->index[i];
     uint32_t faults = 0u;
     if (x->homed) {
-        const float n = c->steer_counts_per_rev[i];
-        float moved = fmath_absf((float)(est->steer_offset_counts[i] - x->offset_counts));
-        moved = fmath_minf(moved, n - moved); /* offsets wrap at one turn */
-        if (moved > c->index_tolerance_counts) {
+        /* Both offsets in [0, n): whole counts, exact. */
+        int32_t moved = est->steer_offset_counts[i] - x->offset_counts;
+        moved = moved < 0 ? -moved : moved;
+        const int32_t around = x->counts_per_rev - moved; /* offsets wrap at one turn */
+        moved = around < moved ? around : moved;
+        if (moved > x->tolerance_counts) {
             faults |= MONITOR_FAULT_INDEX;
         }
         x->seen = true;
@@ -375,7 +393,7 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     if ((index_flags & 0x2au) != 0u) {
         for (unsigned i = 0; i < 3; i++) {
             if ((index_flags & (1u << (2u * i + 1u))) != 0u) {
-                faults |= index_pulse(m, c, est, i);
+                faults |= index_pulse(m, est, i);
             }
         }
         m->all_homed = m->index[0].homed && m->index[1].homed && m->index[2].homed;
