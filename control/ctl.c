@@ -273,7 +273,7 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
      * off by 1.4e-9 rad at most, 1.4e-12 m a step at 1 m/s and 1 kHz); larger
      * h (a long dt with a fast turn allowed) by fmath_sincosf_near().
      */
-    const float h = -0.5f * turn;
+    const float h = 0.5f * turn;
     float sh, ch;
     if (fmath_absf(h) <= 2e-3f) {
         sh = h;
@@ -281,8 +281,8 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
     } else {
         fmath_sincosf_near(h, &sh, &ch);
     }
-    fmath_accumulate(&ctl->ref_pose[0], &ctl->ref_pose_carry[0], dt_s * (ch * vx - sh * vy));
-    fmath_accumulate(&ctl->ref_pose[1], &ctl->ref_pose_carry[1], dt_s * (sh * vx + ch * vy));
+    fmath_accumulate(&ctl->ref_pose[0], &ctl->ref_pose_carry[0], dt_s * (ch * vx + sh * vy));
+    fmath_accumulate(&ctl->ref_pose[1], &ctl->ref_pose_carry[1], dt_s * (ch * vy - sh * vx));
     for (int k = 0; k < 3; k++) {
         ctl->ref.pose[k] = ctl->ref_pose[k];
     }

@@ -74,67 +74,121 @@ void trajectory_eval(const struct trajectory_path *path, float tau_s,
     point->accel[2] = s_ddot;
 }
 
-/* min, max and a clamp for values known not to be NaN (the generator's own state and
- * range-checked targets): one compare each, unlike fmath_minf/maxf/clampf. */
-static inline float min_num(float a, float b)
-{
-    return a < b ? a : b;
-}
-
+/* A clamp for values known not to be NaN (range-checked targets): two compares,
+ * unlike fmath_clampf. */
 static inline float clamp_num(float x, float lo, float hi)
 {
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
 /*
+ * One step of an axis that is not at its goal, sign-normalised: @p up (a
+ * constant in each of the two inlined copies) says the goal is above the
+ * velocity, @p err_mag = |goal - vel| > 0.
+ *
+ * a_goal is the acceleration from which a jerk-limited ramp just reaches the
+ * goal with zero acceleration, a^2 / (2 j) = err_mag. The new acceleration
+ * goes toward it (with the goal's sign, at most accel_max) by at most one jerk
+ * step j dt, then the velocity moves by it. A step that would end at or past
+ * the goal lands instead: velocity the goal, acceleration 0 (returns true).
+ * So a step that does not land never ends at the goal, and never past it.
+ */
+static inline bool ramp_axis(float vel_before, float accel_before, float goal_v, float err_mag,
+                             float jmax, float amax, float dt_s, bool up, float *vel_out,
+                             float *accel_out)
+{
+    const float jerk_step = jmax * dt_s;
+    const float a_goal = fmath_sqrtf((jmax + jmax) * err_mag);
+    /*
+     * clamp(+-min(a_goal, accel_max), accel - j dt, accel + j dt) in two
+     * compares where the first settles it, three where not. Toward a goal
+     * above, the first is whether the acceleration eases off (then accel_max
+     * cannot bind: it stays below the present one); toward a goal below,
+     * whether the jerk limit holds the ramp. A ramp from rest up, and a stop
+     * from a speed down, thus take the third compare in different halves:
+     * measured in QEMU, the order that spreads the savings most evenly over
+     * the steps of the ramps.
+     */
+    float accel;
+    if (up) {
+        if (__builtin_expect(a_goal < accel_before, 0)) {
+            const float lo = accel_before - jerk_step;
+            accel = a_goal < lo ? lo : a_goal;
+        } else {
+            const float hi = accel_before + jerk_step;
+            accel = a_goal > hi ? hi : a_goal;
+            accel = accel > amax ? amax : accel;
+        }
+    } else {
+        const float target = -(a_goal > amax ? amax : a_goal);
+        const float lo = accel_before - jerk_step;
+        if (target < lo) {
+            accel = lo;
+        } else {
+            const float hi = accel_before + jerk_step;
+            accel = target > hi ? hi : target;
+        }
+    }
+    const float vel = vel_before + accel * dt_s;
+    /* Landing is the rare step: the ramp's code falls through. */
+    if (__builtin_expect(up ? vel < goal_v : vel > goal_v, 1)) {
+        *vel_out = vel;
+        *accel_out = accel;
+        return false;
+    }
+    *vel_out = goal_v;
+    *accel_out = 0.0f;
+    return true;
+}
+
+/*
  * One step of the generator toward @p goal, each axis already within its
  * velocity limit. Returns true when every axis ends at its goal with zero
  * acceleration. The state is finite (range-checked goals, own arithmetic),
- * so no compare below meets a NaN.
+ * so no compare below meets a NaN. Each axis's state is stored once, on
+ * every path, so that a caller inlining this reads it from registers.
  */
 static inline bool velocity_step(struct trajectory_velocity *state, const float goal[3],
                                  const struct trajectory_limits *limits, float dt_s)
 {
-    const float dt2_s2 = dt_s * dt_s; /* once for the three axes */
     bool settled = true;
     for (int axis = 0; axis < 3; axis++) {
         const float goal_v = goal[axis];
         const float vel_before = state->vel[axis];
         const float accel_before = state->accel[axis];
         const float err = goal_v - vel_before;
-        if (err == 0.0f && accel_before == 0.0f) {
-            state->vel[axis] = goal_v; /* at the goal and still: what the steps below give */
-            continue;
+        /* What an axis at its goal and still keeps (err 0: the goal's value, if -0 for +0). */
+        float vel = vel_before;
+        float accel = accel_before;
+        /* err != 0 and err > 0 from one quiet compare (isgreater, not >: that
+         * would be a second, signalling, compare). */
+        if (err != 0.0f) {
+            const float jmax = limits->jerk_max[axis];
+            const float amax = limits->accel_max[axis];
+            settled &= __builtin_isgreater(err, 0.0f)
+                           ? ramp_axis(vel_before, accel_before, goal_v, err, jmax, amax, dt_s,
+                                       true, &vel, &accel)
+                           : ramp_axis(vel_before, accel_before, goal_v, -err, jmax, amax, dt_s,
+                                       false, &vel, &accel);
+        } else if (__builtin_expect(accel_before != 0.0f, 0)) {
+            /*
+             * At the goal but accelerating (a goal the velocity just meets):
+             * the acceleration goes toward 0 by at most a jerk step, the
+             * velocity past the goal, and the ramp brings it back from there.
+             * Settled when the acceleration reaches 0 (the velocity is then
+             * the goal's).
+             */
+            const float jerk_step = limits->jerk_max[axis] * dt_s;
+            accel = accel_before > 0.0f ? accel_before - jerk_step : accel_before + jerk_step;
+            if (accel * accel_before <= 0.0f) {
+                accel = 0.0f;
+            } else {
+                vel = vel_before + accel * dt_s;
+                settled = false;
+            }
         }
-        const float jmax = limits->jerk_max[axis];
-        const float jerk_step = jmax * dt_s; /* the largest change of acceleration a step */
-        /*
-         * The acceleration from which a jerk-limited ramp just reaches the
-         * goal with zero acceleration: a^2 / (2 j) = |err|.
-         */
-        const float err_mag = fmath_absf(err);
-        float a_goal = min_num(fmath_sqrtf(2.0f * jmax * err_mag), limits->accel_max[axis]);
-        if (err < 0.0f) {
-            a_goal = -a_goal;
-        }
-        const float accel = accel_before + clamp_num(a_goal - accel_before, -jerk_step, jerk_step);
-        float vel = vel_before + accel * dt_s;
-        /*
-         * Land on the goal instead of stepping over it. Past the goal: vel -
-         * goal has the sign of err (one product, not four tests). A step that
-         * does not land never ends at the goal with zero acceleration: that
-         * needs accel == 0 and vel == vel_before == goal, so err == 0, which
-         * the second test lands (j dt^3 > 0). So landing is being settled.
-         */
-        if ((vel - goal_v) * err > 0.0f ||
-            (err_mag < jerk_step * dt2_s2 && fmath_absf(accel) < jerk_step)) {
-            state->vel[axis] = goal_v;
-            state->accel[axis] = 0.0f;
-        } else {
-            state->vel[axis] = vel;
-            state->accel[axis] = accel;
-            settled = false;
-        }
+        state->vel[axis] = vel;
+        state->accel[axis] = accel;
     }
     return settled;
 }

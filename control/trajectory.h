@@ -74,7 +74,7 @@ struct trajectory_velocity {
 /**
  * Move @p state one step toward @p target (body frame, clamped to the limits)
  * with bounded acceleration and jerk; it lands on the target instead of
- * stepping past it. @p target must not be NaN; jerk_max * dt_s^3 > 0.
+ * stepping past it. @p target must not be NaN; jerk_max * dt_s > 0.
  * Returns true when every axis is at its (clamped) target with zero
  * acceleration after the step, the same as testing the state.
  * Context: ISR-safe.

@@ -2,6 +2,7 @@
  * control/: estimator (simulated encoders with wrap, reversal and index),
  * trajectories, the motor model, commands and limits of the control step.
  */
+#include <float.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -15,6 +16,7 @@
 #include "ctl.h"
 #include "distribution.h"
 #include "estimator.h"
+#include "rng.h"
 #include "trajectory.h"
 
 /* A simulated encoder: 16-bit counter of floor(motor angle * counts per rad). */
@@ -291,6 +293,110 @@ static void velocity_generator_reports_settled_exactly_when_at_rest_on_its_goal(
         }
         assert_true(settled_steps > 2 * per_goal); /* each goal is reached within 2.5 s */
     }
+}
+
+/*
+ * One generator step checked against its documented properties, per axis:
+ * acceleration within its limit; its change within one jerk step (and the
+ * rounding of a + j dt) except on the step that lands; never a step past the
+ * goal; settled exactly when every axis is at its goal and still. Returns the
+ * step's result.
+ */
+static bool checked_velocity_step(struct trajectory_velocity *v, const float goal[3],
+                                  const struct trajectory_limits *lim, float dt)
+{
+    const struct trajectory_velocity before = *v;
+    const bool settled = trajectory_velocity_step(v, goal, lim, dt);
+    bool at_rest = true;
+    for (int a = 0; a < 3; a++) {
+        assert_true(fabsf(v->accel[a]) <= lim->accel_max[a]);
+        const bool landed = v->accel[a] == 0.0f && v->vel[a] == goal[a];
+        const double da = fabs((double)v->accel[a] - (double)before.accel[a]);
+        const double round =
+            (double)FLT_EPSILON * fmax(fabs((double)v->accel[a]), fabs((double)before.accel[a]));
+        if (!landed && da > (double)(lim->jerk_max[a] * dt) * (1.0 + 1e-6) + round) {
+            fail_msg("axis %d: acceleration %.9g -> %.9g, more than a jerk step %.9g", a,
+                     (double)before.accel[a], (double)v->accel[a], (double)(lim->jerk_max[a] * dt));
+        }
+        if ((before.vel[a] < goal[a] && v->vel[a] > goal[a]) ||
+            (before.vel[a] > goal[a] && v->vel[a] < goal[a])) {
+            fail_msg("axis %d: stepped past the goal %.9g: %.9g -> %.9g", a, (double)goal[a],
+                     (double)before.vel[a], (double)v->vel[a]);
+        }
+        at_rest = at_rest && landed;
+    }
+    assert_int_equal(settled, at_rest);
+    return settled;
+}
+
+static void velocity_generator_keeps_its_limits_for_goals_changed_mid_ramp(void **state)
+{
+    (void)state;
+    struct rng rng;
+    rng_seed(&rng, 2024);
+    for (int trial = 0; trial < 60; trial++) {
+        struct trajectory_limits lim;
+        for (int a = 0; a < 3; a++) {
+            lim.vel_max[a] = (float)rng_uniform(&rng, 0.1, 3.0);
+            lim.accel_max[a] = (float)rng_uniform(&rng, 0.05, 5.0);
+            lim.jerk_max[a] = (float)rng_uniform(&rng, 1.0, 50.0);
+        }
+        const float dt = (float)rng_uniform(&rng, 1e-4, 2e-3); /* ctl_step's range */
+        struct trajectory_velocity v;
+        memset(&v, 0, sizeof(v));
+        float goal[3] = {0.0f, 0.0f, 0.0f};
+        for (int change = 0; change < 8; change++) {
+            for (int a = 0; a < 3; a++) {
+                const double pick = rng_uniform(&rng, 0.0, 1.0);
+                if (pick < 0.15) {
+                    goal[a] = v.vel[a]; /* the velocity as it is, maybe accelerating */
+                } else if (pick < 0.25) {
+                    goal[a] = fminf(nextafterf(v.vel[a], INFINITY), lim.vel_max[a]);
+                } else if (pick < 0.35) {
+                    goal[a] = 0.0f;
+                } else {
+                    goal[a] = (float)rng_uniform(&rng, -1.0, 1.0) * lim.vel_max[a];
+                }
+            }
+            const int steps = (int)(rng_uniform(&rng, 0.0, 1.5) / (double)dt);
+            for (int k = 0; k < steps; k++) {
+                (void)checked_velocity_step(&v, goal, &lim, dt);
+            }
+        }
+        /* The last goal, held: reached (the slowest here takes about 8 s). */
+        bool settled = false;
+        for (int k = 0; k < (int)(20.0f / dt) && !settled; k++) {
+            settled = checked_velocity_step(&v, goal, &lim, dt);
+        }
+        assert_true(settled);
+    }
+}
+
+static void velocity_generator_at_its_goal_but_accelerating_eases_off_within_its_jerk(void **state)
+{
+    (void)state;
+    const struct trajectory_limits lim = {
+        {1.0f, 1.0f, 2.0f}, {1.0f, 1.0f, 4.0f}, {5.0f, 5.0f, 20.0f}};
+    const float dt = 1e-3f;
+    /* At the goal on every axis, accelerating through it: away and back, each
+     * step within the jerk limit, then settled on the goal. */
+    struct trajectory_velocity v = {{0.3f, -0.2f, 0.5f}, {0.8f, -0.6f, 2.5e-3f}};
+    const float goal[3] = {0.3f, -0.2f, 0.5f};
+    float peak = 0.0f;
+    bool settled = checked_velocity_step(&v, goal, &lim, dt);
+    assert_false(settled);
+    assert_float_equal(v.accel[0], 0.8f - 5e-3f, 1e-7f);
+    assert_float_equal(v.accel[1], -0.6f + 5e-3f, 1e-7f);
+    assert_true(v.accel[2] == 0.0f && v.vel[2] == goal[2]); /* within a jerk step: landed */
+    int k = 1;
+    for (; k < 5000 && !settled; k++) {
+        settled = checked_velocity_step(&v, goal, &lim, dt);
+        peak = fmaxf(peak, v.vel[0] - goal[0]);
+    }
+    assert_true(settled);
+    print_message("at the goal at 0.8 m/s^2: %d steps to settle, %.4f m/s past it at most\n", k,
+                  (double)peak);
+    assert_true(peak > 0.05f && peak < 0.1f); /* about 0.8^2 / (2 * 5) = 0.064 */
 }
 
 static void motor_model_inverts_the_dc_motor_equation(void **state)
@@ -708,6 +814,8 @@ int main(void)
         cmocka_unit_test(trajectory_derivatives_match_central_differences),
         cmocka_unit_test(velocity_setpoint_respects_acceleration_and_jerk_limits),
         cmocka_unit_test(velocity_generator_reports_settled_exactly_when_at_rest_on_its_goal),
+        cmocka_unit_test(velocity_generator_keeps_its_limits_for_goals_changed_mid_ramp),
+        cmocka_unit_test(velocity_generator_at_its_goal_but_accelerating_eases_off_within_its_jerk),
         cmocka_unit_test(motor_model_inverts_the_dc_motor_equation),
         cmocka_unit_test(out_of_range_commands_are_rejected_and_change_nothing),
         cmocka_unit_test(command_checks_refuse_nan_and_infinity_and_take_the_bounds),
