@@ -95,7 +95,15 @@ static int32_t first_count_from(uint32_t from, uint32_t bam0, int32_t n, float r
  */
 static uint32_t count_scale_of(int32_t n)
 {
-    return n > 1 ? (uint32_t)(((uint64_t)1 << 32) / (uint64_t)n) : UINT32_MAX;
+    if (n <= 1) {
+        return UINT32_MAX;
+    }
+    /* In 32 bits (no 64-bit division in the firmware): 2^32 = q n + r + 1
+     * with q, r of (2^32 - 1) / n, so floor(2^32 / n) is q, or q + 1 where
+     * r + 1 = n. */
+    const uint32_t un = (uint32_t)n;
+    const uint32_t q = UINT32_MAX / un;
+    return UINT32_MAX - q * un == un - 1u ? q + 1u : q;
 }
 
 /*
@@ -110,7 +118,8 @@ static uint32_t count_scale_of(int32_t n)
  */
 static struct monitor_window window_scaled(int32_t first, uint32_t width, int32_t n, uint32_t scale)
 {
-    const uint32_t gap = (uint32_t)(((uint64_t)1 << 32) - (uint64_t)n * scale);
+    /* 2^32 - n K, with n K <= 2^32: its negation modulo 2^32 (0 where n K = 2^32). */
+    const uint32_t gap = 0u - (uint32_t)n * scale;
     struct monitor_window w;
     if (width >= (uint32_t)n) {
         w.width = UINT32_MAX; /* the whole turn: every value is below 2^32 - K */
