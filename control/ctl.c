@@ -268,7 +268,7 @@ static bool velocity_reference(struct ctl *ctl, float dt_s)
                                            : (heading + FMATH_TWO_PI_HI) + FMATH_TWO_PI_LO;
     }
     float s, c;
-    fmath_sincosf_near(ctl->ref_pose[2], &s, &c);
+    fmath_sincosf_in_range(ctl->ref_pose[2], &s, &c); /* wrapped just above */
     /* World velocity and acceleration of a body-frame velocity: R v, R (a + w x v). */
     const float vx = c * v[0] - s * v[1];
     const float vy = s * v[0] + c * v[1];

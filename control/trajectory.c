@@ -53,7 +53,7 @@ void trajectory_eval(const struct trajectory_path *path, float tau_s,
     const float s_ddot = TWO_PI_F * 60.0f * u * (1.0f - 3.0f * u + 2.0f * u2) / (period * period);
 
     float sin_s, cos_s;
-    fmath_sincosf_near(s, &sin_s, &cos_s);
+    fmath_sincosf_in_range(s, &sin_s, &cos_s); /* s in [0, 2 pi]: u is clamped */
     /*
      * In the world, with the axes a and b of trajectory_prepare():
      * p = start + a (cos s - 1) + b sin s, dp/ds = -a sin s + b cos s = d1,

@@ -229,7 +229,13 @@ void fmath_sincosf_near(float x_rad, float *sin_out, float *cos_out)
         fmath_sincosf(x_rad, sin_out, cos_out);
         return;
     }
-    /* x = j pi/128 + d, |d| <= pi/256: the table's sin and cos of j, turned by d. */
+    fmath_sincosf_in_range(x_rad, sin_out, cos_out);
+}
+
+void fmath_sincosf_in_range(float x_rad, float *sin_out, float *cos_out)
+{
+    /* x = j pi/128 + d, |d| <= pi/256: the table's sin and cos of j, turned by d.
+     * Whatever x, the index is masked into the table. */
     const float biased = x_rad * FMATH_STEPS_PER_RAD + FMATH_ROUND_MAGIC;
     const float j = biased - FMATH_ROUND_MAGIC;
     const float *t = fmath_trig_table[bits_of(biased) & (FMATH_TABLE_N - 1u)];

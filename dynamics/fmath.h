@@ -141,6 +141,13 @@ void fmath_sincos_quadrant3(const float r_rad[3], const uint32_t quadrant[3], fl
  * ISR-safe. */
 void fmath_sincosf_near(float x_rad, float *sin_out, float *cos_out);
 
+/* fmath_sincosf_near() without its tests, for an angle the caller keeps in
+ * range (a wrapped heading, a path's angle): the same bits for every x_rad
+ * with 0 < |x_rad| <= 16; -0 gives +0's results (sin +0), a NaN or an
+ * infinity NaN, and beyond 16 the error grows (never a read outside the
+ * table). About 8 instructions fewer a call. ISR-safe. */
+void fmath_sincosf_in_range(float x_rad, float *sin_out, float *cos_out);
+
 /* (sin, cos) of some angle a given as @p sin_a, @p cos_a, turned to a + h:
  * sin(a + h), cos(a + h). For |h_rad| <= 0.01 by the series cos h = 1 - h^2/2,
  * sin h = h - h^3/6 (within 4.2e-10 of exact), larger h by

@@ -835,6 +835,39 @@ static void test_clamp_symf_gives_the_bits_of_clampf(void **state)
     }
 }
 
+static void test_sincosf_in_range_gives_the_bits_of_sincosf_near(void **state)
+{
+    (void)state;
+    uint32_t seed = 4242u;
+    for (int n = 0; n < 400000; n++) {
+        seed = seed * 1664525u + 1013904223u;
+        /* Uniform in (-16, 16), and every 8th near zero or near a table step. */
+        float x = ((float)(seed >> 8) / 16777216.0f - 0.5f) * 32.0f;
+        if (n % 8 == 0) {
+            x = float_of(seed & 0x3FFFFFFFu) - 1.0f;
+        }
+        if (x == 0.0f || !(fabsf(x) <= 16.0f)) {
+            continue;
+        }
+        float s1, c1, s2, c2;
+        fmath_sincosf_near(x, &s1, &c1);
+        fmath_sincosf_in_range(x, &s2, &c2);
+        assert_int_equal(bits_of_f(s1), bits_of_f(s2));
+        assert_int_equal(bits_of_f(c1), bits_of_f(c2));
+    }
+    float s, c;
+    fmath_sincosf_in_range(-0.0f, &s, &c); /* the documented difference: sin is +0 */
+    assert_int_equal(bits_of_f(s), 0u);
+    assert_true(c == 1.0f);
+    fmath_sincosf_in_range(16.0f, &s, &c);
+    assert_true(fabs((double)s - sin(16.0)) < 1.2e-7 && fabs((double)c - cos(16.0)) < 1.2e-7);
+    const float bad[] = {NAN, INFINITY, -INFINITY};
+    for (int i = 0; i < 3; i++) {
+        fmath_sincosf_in_range(bad[i], &s, &c);
+        assert_true(isnan(s) && isnan(c));
+    }
+}
+
 static void test_isfinitef_rejects_only_inf_and_nan(void **state)
 {
     (void)state;
@@ -903,6 +936,7 @@ int main(void)
         cmocka_unit_test(test_minf_maxf_pick_the_right_one_and_propagate_nan),
         cmocka_unit_test(test_clampf_limits_to_bounds_and_passes_nan),
         cmocka_unit_test(test_clamp_symf_gives_the_bits_of_clampf),
+        cmocka_unit_test(test_sincosf_in_range_gives_the_bits_of_sincosf_near),
         cmocka_unit_test(test_isfinitef_rejects_only_inf_and_nan),
         cmocka_unit_test(test_tanhf_is_within_4e7_of_double_tanh),
     };
