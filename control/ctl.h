@@ -127,15 +127,15 @@ struct ctl_gains {
 
 /** Constant configuration: model, actuators, gains, limits. */
 struct ctl_config {
+    /* What the step reads every step first, within a load's reach of the start
+     * (a float load reaches 1020 bytes); the estimator's configuration, with its
+     * 10 KiB steering table, last. */
     struct robot_model model; /**< the controller's model (full or platform only) */
-    struct actuator_params act;
     struct actuator_model motor; /**< derived from act */
-    struct estimator_config est;
     struct ctl_gains gains;
     struct trajectory_limits velocity_limits;
     float stop_decel_1_s2; /**< path-time deceleration of a controlled stop */
-    struct monitor_config monitor;
-    float fault_hold_s; /**< after a fault's controlled stop, hold this long, then off */
+    float fault_hold_s;    /**< after a fault's controlled stop, hold this long, then off */
     /**
      * The null-space choice of the four-motor distribution: false (default)
      * minimum norm; true the least sum of squared floor forces, drive torque / r
@@ -150,6 +150,9 @@ struct ctl_config {
         float circle_rate_rad_s; /**< its angular rate */
         float phase_timeout_s;   /**< a phase that takes longer fails the homing */
     } homing;
+    struct actuator_params act;
+    struct monitor_config monitor;
+    struct estimator_config est;
 };
 
 /** Mutable state of the step. */
