@@ -79,11 +79,10 @@ void app_control_tick(struct app *app)
     const uint32_t t0 = hal_cycles();
     struct ctl_inputs *in = &app->in;
     uint32_t faults = app->faults;
-    uint8_t flags = 0u;
-    if (app->heard) {
-        app->heard = false;
-        flags |= MONITOR_INPUT_HEARTBEAT;
-    }
+    /* A bool is 0 or 1: the heartbeat bit without a branch (the main loop
+     * cannot run within the tick, so clearing it unconditionally loses none). */
+    uint8_t flags = (uint8_t)(app->heard ? MONITOR_INPUT_HEARTBEAT : 0u);
+    app->heard = false;
     if (app->hil) {
         /* The main loop has put the sample's counts into in already. */
         const uint8_t hil_flags = app->hil_flags;
@@ -98,7 +97,7 @@ void app_control_tick(struct app *app)
             const struct proto_hil_start *st = &app->hil_start;
             ctl_init(&app->ctl, &app->config, in->counts, st->pose,
                      st->phi_known != 0u ? st->phi_rad : NULL);
-            app->ctl_seq = 0u;
+            in->command.seq = 0u; /* the restarted controller's last_seq */
             app->hil_init_pending = false;
         }
         app->hil_output_step = app->hil_step;
@@ -112,21 +111,24 @@ void app_control_tick(struct app *app)
     }
 
     /* At most one command per tick: a forced stop first, else the mailbox.
-     * in->command is no_command (but its seq) except in the step that takes
-     * one, so it is cleared only after such a step. */
+     * in->command is no_command (but its seq, the tick's own count of the
+     * commands it gave ctl_step) except in the step that takes one, so it is
+     * cleared only after such a step. */
     struct ctl_command *cmd = &in->command;
     if (app->command_set) {
+        const uint32_t seq = cmd->seq;
         *cmd = no_command;
+        cmd->seq = seq;
         app->command_set = false;
     }
     bool took_mailbox = false;
     uint8_t refused_status = CTL_COMMAND_ACCEPTED;
+    const uint32_t mailbox_seq = app->mailbox.seq;
     if ((faults & APP_FAULTS_MOTOR_OFF) != 0u && app->ctl.mode != CTL_MODE_IDLE) {
         cmd->kind = CTL_CMD_IDLE;
+        cmd->seq++;
         app->command_set = true;
-        app->ctl_seq++;
-    } else if (app->mailbox.seq != app->taken_mailbox_seq) {
-        app->taken_mailbox_seq = app->mailbox.seq;
+    } else if (mailbox_seq != app->mailbox_done_seq) {
         took_mailbox = true;
         const uint8_t kind = app->mailbox.kind;
         /* Motion waits for a clear; a clear waits for rest and a released e-stop. */
@@ -136,15 +138,15 @@ void app_control_tick(struct app *app)
         if (refused) {
             refused_status = CTL_COMMAND_REJECTED_MODE;
         } else {
+            const uint32_t seq = cmd->seq + 1u;
             *cmd = app->mailbox;
+            cmd->seq = seq;
             app->command_set = true;
-            app->ctl_seq++;
             if (kind == CTL_CMD_CLEAR_FAULT) {
                 faults &= ~(APP_FAULTS_NO_MOTION & ~APP_FAULT_CTL);
             }
         }
     }
-    cmd->seq = app->ctl_seq;
     in->flags = flags;
 
     struct ctl_outputs *out = &app->out;
@@ -161,7 +163,7 @@ void app_control_tick(struct app *app)
     if (took_mailbox) {
         app->mailbox_done_status =
             refused_status != CTL_COMMAND_ACCEPTED ? refused_status : out->command_status;
-        app->mailbox_done_seq = app->taken_mailbox_seq;
+        app->mailbox_done_seq = mailbox_seq; /* after the status: the main loop reads both */
     }
 
     const uint32_t cycles = hal_cycles() - t0;

@@ -64,8 +64,8 @@ _Static_assert(APP_CONTROL_RATE_HZ >= APP_RATE_MIN_HZ && APP_CONTROL_RATE_HZ <= 
 
 /** Application state; one instance (app_instance()). */
 struct app {
-    struct ctl_config config; /**< gains change only under hal_lock_tick() */
-    struct ctl ctl;
+    /* The tick's fields first, within a load's reach of the start (the
+     * configuration, with the estimator's 10 KiB table, last). */
     uint32_t rate_hz;
     float dt_s;
     uint32_t param_hash;
@@ -78,7 +78,7 @@ struct app {
     /* Tick -> main loop. */
     volatile uint32_t tick_count;
     volatile uint32_t faults;             /**< APP_FAULT_*; written by the tick only (after init) */
-    volatile uint32_t mailbox_done_seq;   /**< the last mailbox seq the tick took */
+    volatile uint32_t mailbox_done_seq;   /**< the last mailbox seq the tick took (and done) */
     volatile uint8_t mailbox_done_status; /**< its enum ctl_command_status */
     uint32_t overruns;
     /* The last step in place: ctl_step() reads in and writes out here, so the
@@ -95,19 +95,17 @@ struct app {
     uint32_t cycles_sum;
     uint32_t cycles_n;
 
-    /* Tick only. */
-    uint32_t ctl_seq; /**< seq given to ctl_step: the tick's own count */
-    uint32_t taken_mailbox_seq;
-
     /* Hardware in the loop (docs/protocol.md): samples from the link replace
      * the encoders, each one triggers exactly one step. */
-    bool hil;              /**< set once by PROTO_HIL_START, until reset */
-    bool hil_init_pending; /**< restart the controller at the next sample */
-    struct proto_hil_start hil_start;
+    bool hil;                       /**< set once by PROTO_HIL_START, until reset */
+    bool hil_init_pending;          /**< restart the controller at the next sample */
     uint32_t hil_step;              /**< main -> tick, under the lock: the sample's step... */
     uint8_t hil_flags;              /**< ...and PROTO_HIL_FLAG_* (its counts go into in) */
     uint32_t hil_output_step;       /**< tick -> main: the step number of in and out */
     volatile bool hil_output_ready; /**< a step ran on a sample: its output is to be sent */
+    struct proto_hil_start hil_start;
+
+    struct ctl ctl;
 
     /* Main loop only. */
     struct proto_parser parser;
@@ -123,6 +121,8 @@ struct app {
     uint8_t ack_frame_seq;
     bool fault_report_pending;
     struct proto_fault_report fault_report;
+
+    struct ctl_config config; /**< gains change only under hal_lock_tick() */
 };
 
 /** The one instance. */
