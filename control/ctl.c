@@ -527,14 +527,16 @@ static void control_law(const struct ctl *ctl, float t[3])
 /*
  * The motors' torques @p tau_dist (plus their own gear friction where
  * @p friction) to duties, with one scale factor that keeps every motor within
- * its torque and duty limits; returns the scale. Inlined twice: without the
- * friction terms when every coefficient is zero (the default robot), where
- * they add zeros.
+ * its torque and duty limits; returns the scale. @p sum: in, the sum of the
+ * step's other outputs; out, with the torques and the duties added (in the
+ * order of ctl_step()'s finiteness test), from the registers they are in.
+ * Inlined twice: without the friction terms when every coefficient is zero
+ * (the default robot), where they add zeros.
  */
 static inline __attribute__((always_inline)) float
 limit_to_duties(const struct actuator_model *mot, const float tau_dist[DISTRIBUTION_NMOTOR],
                 const float *rate, bool friction, float tau_out[ACTUATOR_NPOWERED],
-                float duty_out[ACTUATOR_NPOWERED])
+                float duty_out[ACTUATOR_NPOWERED], float *sum)
 {
     /* In locals: the outputs might alias the inputs, which would force reloads. */
     const float duty_max = mot->duty_max;
@@ -573,11 +575,21 @@ limit_to_duties(const struct actuator_model *mot, const float tau_dist[DISTRIBUT
             }
         }
     }
+    float limited[ACTUATOR_NPOWERED], duty[ACTUATOR_NPOWERED];
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
-        const float limited = tau[k] * scale;
-        tau_out[k] = limited;
-        duty_out[k] = fmath_clamp_symf(offset[k] + gain[k] * limited, duty_max);
+        limited[k] = tau[k] * scale;
+        tau_out[k] = limited[k];
+        duty[k] = fmath_clamp_symf(offset[k] + gain[k] * limited[k], duty_max);
+        duty_out[k] = duty[k];
     }
+    float s = *sum;
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        s += limited[k];
+    }
+    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+        s += duty[k];
+    }
+    *sum = s;
     return scale;
 }
 
@@ -586,8 +598,10 @@ limit_to_duties(const struct actuator_model *mot, const float tau_dist[DISTRIBUT
  * distribution, own friction added, motor model, then one scale factor that
  * keeps every motor within its torque and duty limits.
  */
-static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUATOR_NPOWERED],
-                   float duty_out[ACTUATOR_NPOWERED])
+static inline __attribute__((always_inline)) float drive(const struct ctl *ctl, const float t[3],
+                                                         float tau_out[ACTUATOR_NPOWERED],
+                                                         float duty_out[ACTUATOR_NPOWERED],
+                                                         float *sum)
 {
     const struct ctl_config *cfg = ctl->config;
     const struct actuator_model *mot = &cfg->motor;
@@ -634,8 +648,8 @@ static float drive(const struct ctl *ctl, const float t[3], float tau_out[ACTUAT
         }
     }
 
-    return mot->frictionless ? limit_to_duties(mot, tau_dist, rate, false, tau_out, duty_out)
-                             : limit_to_duties(mot, tau_dist, rate, true, tau_out, duty_out);
+    return mot->frictionless ? limit_to_duties(mot, tau_dist, rate, false, tau_out, duty_out, sum)
+                             : limit_to_duties(mot, tau_dist, rate, true, tau_out, duty_out, sum);
 }
 
 void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
@@ -665,32 +679,47 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
 
     const bool all_homed = homed(ctl);
     uint32_t status = all_homed ? CTL_STATUS_HOMED : 0u;
-    float t[3] = {0.0f, 0.0f, 0.0f};
-    float tau[ACTUATOR_NPOWERED] = {0.0f, 0.0f, 0.0f, 0.0f};
+    /* The torques go straight into the telemetry's copy (the drive works in
+     * locals: no aliasing); the force is stored where it is computed. */
+    float *tau = ctl->torque_nm;
     float scale = 1.0f;
+    /* What the step computed must be finite: the sum of its force, torques
+     * and duties is (a NaN or an infinity in any of them makes it non-finite). */
+    float output_sum;
     if (!ctl->est.valid) {
         ctl->faults |= CTL_FAULT_ESTIMATE;
         ctl->mode = CTL_MODE_IDLE;
     }
     if (ctl->mode == CTL_MODE_IDLE) {
         for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
+            tau[k] = 0.0f;
             outputs->duty[k] = 0.0f;
         }
+        for (int a = 0; a < 3; a++) {
+            ctl->force[a] = 0.0f;
+        }
+        output_sum = 0.0f;
     } else if (ctl->mode == CTL_MODE_HOMING && ctl->homing_phase < 2u) {
         homing_swivel(ctl, tau, outputs->duty);
+        for (int a = 0; a < 3; a++) {
+            ctl->force[a] = 0.0f;
+        }
+        output_sum = tau[0] + tau[1] + tau[2] + tau[3] + outputs->duty[0] + outputs->duty[1] +
+                     outputs->duty[2] + outputs->duty[3];
     } else {
         /* The estimator's geometry and joint rates serve the law and the drive. */
+        float t[3];
         control_law(ctl, t);
-        scale = drive(ctl, t, tau, outputs->duty);
+        for (int a = 0; a < 3; a++) {
+            ctl->force[a] = t[a];
+        }
+        output_sum = t[0] + t[1] + t[2];
+        scale = drive(ctl, t, tau, outputs->duty, &output_sum);
         if (scale < 1.0f) {
             status |= CTL_STATUS_SATURATED;
         }
     }
-    /* What the step computed must be finite, and, while the motors run, the
-     * encoders and motors must agree with the fit. */
-    const float output_sum = t[0] + t[1] + t[2] + tau[0] + tau[1] + tau[2] + tau[3] +
-                             outputs->duty[0] + outputs->duty[1] + outputs->duty[2] +
-                             outputs->duty[3];
+    /* While the motors run, the encoders and motors must agree with the fit. */
     const uint32_t late = monitor_outputs(&ctl->monitor, &cfg->monitor, &ctl->est,
                                           ctl->mode != CTL_MODE_IDLE, tau, output_sum, scale);
     react(ctl, late);
@@ -704,12 +733,6 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     outputs->command_status = ctl->command_status;
     outputs->status = status;
     outputs->faults = ctl->faults;
-    for (int a = 0; a < 3; a++) {
-        ctl->force[a] = t[a];
-    }
-    for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
-        ctl->torque_nm[k] = tau[k];
-    }
     ctl->limit_scale = scale;
 }
 
