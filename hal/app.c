@@ -111,34 +111,31 @@ void app_control_tick(struct app *app)
     }
 
     /* At most one command per tick: a forced stop first, else the mailbox.
-     * in->command is no_command (but its seq, the tick's own count of the
-     * commands it gave ctl_step) except in the step that takes one, so it is
-     * cleared only after such a step. */
+     * in->command keeps the last command given (ctl_step takes it only when
+     * its seq, the tick's own count of the commands, moves on): nothing to
+     * clear after it; command_set tells the reporter whether this step took it. */
     struct ctl_command *cmd = &in->command;
-    if (app->command_set) {
-        const uint32_t seq = cmd->seq;
-        *cmd = no_command;
-        cmd->seq = seq;
-        app->command_set = false;
-    }
-    bool took_mailbox = false;
-    uint8_t refused_status = CTL_COMMAND_ACCEPTED;
-    const uint32_t mailbox_seq = app->mailbox.seq;
+    app->command_set = false;
+    bool took_mailbox = false; /* and gave it to ctl_step: its status is the result */
     if ((faults & APP_FAULTS_MOTOR_OFF) != 0u && app->ctl.mode != CTL_MODE_IDLE) {
+        const uint32_t seq = cmd->seq + 1u;
+        *cmd = no_command;
         cmd->kind = CTL_CMD_IDLE;
-        cmd->seq++;
+        cmd->seq = seq;
         app->command_set = true;
-    } else if (mailbox_seq != app->mailbox_done_seq) {
-        took_mailbox = true;
+    } else if (app->mailbox.seq != app->mailbox_done_seq) {
         const uint8_t kind = app->mailbox.kind;
         /* Motion waits for a clear; a clear waits for rest and a released e-stop. */
         const bool refused =
             ((faults & APP_FAULTS_NO_MOTION) != 0u && motion_kind(kind)) ||
             (kind == CTL_CMD_CLEAR_FAULT && (app->ctl.mode != CTL_MODE_IDLE || hal_estop_active()));
         if (refused) {
-            refused_status = CTL_COMMAND_REJECTED_MODE;
+            /* Done now: the main loop, which reads both, cannot run within the tick. */
+            app->mailbox_done_status = CTL_COMMAND_REJECTED_MODE;
+            app->mailbox_done_seq = app->mailbox.seq;
         } else {
-            const uint32_t seq = cmd->seq + 1u;
+            took_mailbox = true;
+            const uint32_t seq = cmd->seq + 1u; /* the tick's count, one up */
             *cmd = app->mailbox;
             cmd->seq = seq;
             app->command_set = true;
@@ -161,9 +158,10 @@ void app_control_tick(struct app *app)
         hal_motors_off();
     }
     if (took_mailbox) {
-        app->mailbox_done_status =
-            refused_status != CTL_COMMAND_ACCEPTED ? refused_status : out->command_status;
-        app->mailbox_done_seq = mailbox_seq; /* after the status: the main loop reads both */
+        /* The mailbox cannot change within the tick (the main loop writes it
+         * with the tick held off). */
+        app->mailbox_done_status = out->command_status;
+        app->mailbox_done_seq = app->mailbox.seq;
     }
 
     const uint32_t cycles = hal_cycles() - t0;
@@ -270,13 +268,14 @@ static bool hil_start_ok(const struct proto_hil_start *st)
 static void hil_output_take(const struct app *app, struct proto_hil_output *h)
 {
     const struct ctl_inputs *in = &app->in;
-    const struct ctl_command *c = &in->command;
+    /* The command this step took, or none (with the count as it stands). */
+    const struct ctl_command *c = app->command_set ? &in->command : &no_command;
     const struct ctl_outputs *out = &app->out;
     struct ctl_telemetry tm;
     ctl_telemetry(&app->ctl, &tm); /* gathered here, not in the tick */
     const struct ctl_telemetry *t = &tm;
     h->step = app->hil_output_step;
-    h->command.seq = c->seq;
+    h->command.seq = in->command.seq;
     h->command.kind = c->kind;
     h->command.trajectory = c->trajectory;
     h->command.semi_x_m = c->semi_x_m;

@@ -88,7 +88,7 @@ struct app {
     struct ctl_inputs in;
     struct ctl_outputs out;
     bool motors_on;   /**< that step let the motors run (applied duties: out.duty, else zero) */
-    bool command_set; /**< in.command holds a command: cleared at the next step */
+    bool command_set; /**< that step took in.command (else none; in.command is kept for its seq) */
     uint32_t cycles_last;
     uint32_t cycles_max;
     uint32_t cycles_mean;
