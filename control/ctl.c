@@ -156,6 +156,10 @@ static void react(struct ctl *ctl, uint32_t found)
 /* Apply a new command; every check happens before anything changes. */
 static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_command *cmd)
 {
+    if (cmd->kind == CTL_CMD_STOP) {
+        begin_stop(ctl); /* in every mode, with faults too: first, the one to be quick */
+        return CTL_COMMAND_ACCEPTED;
+    }
     if (ctl->faults != 0u && cmd->kind != CTL_CMD_IDLE && cmd->kind != CTL_CMD_STOP &&
         cmd->kind != CTL_CMD_CLEAR_FAULT && cmd->kind != CTL_CMD_NONE) {
         return cmd->kind <= CTL_CMD_CLEAR_FAULT ? CTL_COMMAND_REJECTED_MODE
@@ -233,9 +237,6 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         }
         ctl->faults = 0u;
         ctl->fault_hold_timer_s = 0.0f;
-        return CTL_COMMAND_ACCEPTED;
-    case CTL_CMD_STOP:
-        begin_stop(ctl);
         return CTL_COMMAND_ACCEPTED;
     default:
         return CTL_COMMAND_REJECTED_KIND;
