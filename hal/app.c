@@ -79,11 +79,10 @@ void app_control_tick(struct app *app)
     const uint32_t t0 = hal_cycles();
     struct ctl_inputs *in = &app->in;
     uint32_t faults = app->faults;
-    uint8_t flags = 0u;
-    if (app->heard) {
-        app->heard = false;
-        flags |= MONITOR_INPUT_HEARTBEAT;
-    }
+    /* A bool is 0 or 1: the heartbeat bit without a branch (the main loop
+     * cannot run within the tick, so clearing it unconditionally loses none). */
+    uint8_t flags = (uint8_t)(app->heard ? MONITOR_INPUT_HEARTBEAT : 0u);
+    app->heard = false;
     if (app->hil) {
         /* The main loop has put the sample's counts into in already. */
         const uint8_t hil_flags = app->hil_flags;
@@ -98,7 +97,7 @@ void app_control_tick(struct app *app)
             const struct proto_hil_start *st = &app->hil_start;
             ctl_init(&app->ctl, &app->config, in->counts, st->pose,
                      st->phi_known != 0u ? st->phi_rad : NULL);
-            app->ctl_seq = 0u;
+            in->command.seq = 0u; /* the restarted controller's last_seq */
             app->hil_init_pending = false;
         }
         app->hil_output_step = app->hil_step;
@@ -112,39 +111,39 @@ void app_control_tick(struct app *app)
     }
 
     /* At most one command per tick: a forced stop first, else the mailbox.
-     * in->command is no_command (but its seq) except in the step that takes
-     * one, so it is cleared only after such a step. */
+     * in->command keeps the last command given (ctl_step takes it only when
+     * its seq, the tick's own count of the commands, moves on): nothing to
+     * clear after it; command_set tells the reporter whether this step took it. */
     struct ctl_command *cmd = &in->command;
-    if (app->command_set) {
-        *cmd = no_command;
-        app->command_set = false;
-    }
-    bool took_mailbox = false;
-    uint8_t refused_status = CTL_COMMAND_ACCEPTED;
+    app->command_set = false;
+    bool took_mailbox = false; /* and gave it to ctl_step: its status is the result */
     if ((faults & APP_FAULTS_MOTOR_OFF) != 0u && app->ctl.mode != CTL_MODE_IDLE) {
+        const uint32_t seq = cmd->seq + 1u;
+        *cmd = no_command;
         cmd->kind = CTL_CMD_IDLE;
+        cmd->seq = seq;
         app->command_set = true;
-        app->ctl_seq++;
-    } else if (app->mailbox.seq != app->taken_mailbox_seq) {
-        app->taken_mailbox_seq = app->mailbox.seq;
-        took_mailbox = true;
+    } else if (app->mailbox.seq != app->mailbox_done_seq) {
         const uint8_t kind = app->mailbox.kind;
         /* Motion waits for a clear; a clear waits for rest and a released e-stop. */
         const bool refused =
             ((faults & APP_FAULTS_NO_MOTION) != 0u && motion_kind(kind)) ||
             (kind == CTL_CMD_CLEAR_FAULT && (app->ctl.mode != CTL_MODE_IDLE || hal_estop_active()));
         if (refused) {
-            refused_status = CTL_COMMAND_REJECTED_MODE;
+            /* Done now: the main loop, which reads both, cannot run within the tick. */
+            app->mailbox_done_status = CTL_COMMAND_REJECTED_MODE;
+            app->mailbox_done_seq = app->mailbox.seq;
         } else {
+            took_mailbox = true;
+            const uint32_t seq = cmd->seq + 1u; /* the tick's count, one up */
             *cmd = app->mailbox;
+            cmd->seq = seq;
             app->command_set = true;
-            app->ctl_seq++;
             if (kind == CTL_CMD_CLEAR_FAULT) {
                 faults &= ~(APP_FAULTS_NO_MOTION & ~APP_FAULT_CTL);
             }
         }
     }
-    cmd->seq = app->ctl_seq;
     in->flags = flags;
 
     struct ctl_outputs *out = &app->out;
@@ -159,9 +158,10 @@ void app_control_tick(struct app *app)
         hal_motors_off();
     }
     if (took_mailbox) {
-        app->mailbox_done_status =
-            refused_status != CTL_COMMAND_ACCEPTED ? refused_status : out->command_status;
-        app->mailbox_done_seq = app->taken_mailbox_seq;
+        /* The mailbox cannot change within the tick (the main loop writes it
+         * with the tick held off). */
+        app->mailbox_done_status = out->command_status;
+        app->mailbox_done_seq = app->mailbox.seq;
     }
 
     const uint32_t cycles = hal_cycles() - t0;
@@ -268,13 +268,14 @@ static bool hil_start_ok(const struct proto_hil_start *st)
 static void hil_output_take(const struct app *app, struct proto_hil_output *h)
 {
     const struct ctl_inputs *in = &app->in;
-    const struct ctl_command *c = &in->command;
+    /* The command this step took, or none (with the count as it stands). */
+    const struct ctl_command *c = app->command_set ? &in->command : &no_command;
     const struct ctl_outputs *out = &app->out;
     struct ctl_telemetry tm;
     ctl_telemetry(&app->ctl, &tm); /* gathered here, not in the tick */
     const struct ctl_telemetry *t = &tm;
     h->step = app->hil_output_step;
-    h->command.seq = c->seq;
+    h->command.seq = in->command.seq;
     h->command.kind = c->kind;
     h->command.trajectory = c->trajectory;
     h->command.semi_x_m = c->semi_x_m;
