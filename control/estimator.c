@@ -236,8 +236,12 @@ static void home_on_index(struct estimator *est, const struct estimator_config *
     /* Both in [0, n): the difference needs at most one turn added. */
     const int32_t offset = config->steer_index_count[i] - pos_at_index;
     est->steer_offset_counts[i] = offset < 0 ? offset + n : offset;
-    est->steer_homed[i] = true;
-    est->fit_one_out = two_homed(est);
+    /* Homed once, homed for good: the flags change at the first pulse only. */
+    if (!est->steer_homed[i]) {
+        est->steer_homed[i] = true;
+        /* Two homed now where one of the other two was (two_homed()). */
+        est->fit_one_out = est->steer_homed[(i + 1u) % 3u] != est->steer_homed[(i + 2u) % 3u];
+    }
 }
 
 void estimator_update(struct estimator *est, const struct estimator_config *config,

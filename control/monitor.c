@@ -179,6 +179,22 @@ static int32_t whole_counts_below(float tol)
     return (int32_t)tol; /* truncation is the floor for tol >= 0 */
 }
 
+/*
+ * The slip test of @p x, of @p n counts a turn, for the whole-count tolerance
+ * @p tol (whole_counts_below()): |d| in [tol + 1, n - tol - 1] (monitor_index).
+ */
+static void make_slip_test(struct monitor_index *x, int32_t n, int32_t tol)
+{
+    if (tol < 0) {
+        x->slip_low = 0u;
+        x->slip_span = UINT32_MAX; /* every |d| < n <= 2^31 is below it */
+        return;
+    }
+    x->slip_low = (uint32_t)tol + 1u;
+    /* n - 2 tol - 1 counts where that is positive (no overflow: 2 tol < n - 1). */
+    x->slip_span = tol < n && n - 1 - tol > tol ? (uint32_t)(n - 1 - tol - tol) : 0u;
+}
+
 /* Watch the whole of (-1 rad, +1 rad) around the index: the side is not known. */
 static void index_watch_unknown(struct monitor_index *x)
 {
@@ -220,7 +236,7 @@ void monitor_init(struct monitor *m, const struct monitor_config *c, const struc
         x->both = window_of(index_bam + side_neg_bam, side_w_bam + (side_pos_bam - side_neg_bam), n,
                             rad_per_count);
         x->offset_counts = est->steer_offset_counts[i];
-        x->tolerance_counts = whole_counts_below(c->index_tolerance_counts);
+        make_slip_test(x, n, whole_counts_below(c->index_tolerance_counts));
         x->homed = est->steer_homed[i];
         x->seen = false;
         x->missing = 0u;
@@ -290,30 +306,56 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
     l->link_steps = steps_of(c->link_timeout_s, dt_s);
 }
 
+/* The slip test of @p x at a pulse that puts its offset at @p offset (monitor_index). */
+static bool index_slipped(const struct monitor_index *x, int32_t offset)
+{
+    /* Both offsets in [0, n): whole counts, exact, |d| < n. */
+    const int32_t d = offset - x->offset_counts;
+    const int32_t sign = d >> 31; /* arithmetic (GCC and Clang define it so) */
+    const uint32_t moved = (uint32_t)((d ^ sign) - sign);
+    return moved - x->slip_low < x->slip_span;
+}
+
 /*
- * The index pulse of chain @p i: the estimator re-homes on every one, so an
- * offset that moved is a count slip.
+ * The index pulse of chain @p i, with the step's @p faults so far: the
+ * estimator re-homes on every one, so an offset that moved is a count slip.
+ * all_homed follows the homed flags.
  */
-static uint32_t index_pulse(struct monitor *m, const struct estimator *est, unsigned i)
+static uint32_t index_pulse(struct monitor *m, const struct estimator *est, unsigned i,
+                            uint32_t faults)
 {
     struct monitor_index *x = &m->index[i];
-    uint32_t faults = 0u;
-    if (x->homed) {
-        /* Both offsets in [0, n): whole counts, exact. */
-        int32_t moved = est->steer_offset_counts[i] - x->offset_counts;
-        moved = moved < 0 ? -moved : moved;
-        const int32_t around = x->counts_per_rev - moved; /* offsets wrap at one turn */
-        moved = around < moved ? around : moved;
-        if (moved > x->tolerance_counts) {
+    const int32_t offset = est->steer_offset_counts[i];
+    const bool homed = est->steer_homed[i];
+    if ((unsigned)x->homed + (unsigned)homed == 2u) {
+        /* Homed before and still (every pulse after the first): the flags stay. */
+        if (index_slipped(x, offset)) {
             faults |= MONITOR_FAULT_INDEX;
         }
         x->seen = true;
         x->missing = 0u;
-    } else if (est->steer_homed[i]) {
-        index_watch_unknown(x); /* homed now: its side from this step on */
+        x->offset_counts = offset;
+        return faults;
     }
-    x->offset_counts = est->steer_offset_counts[i];
-    x->homed = est->steer_homed[i];
+    if (!x->homed) {
+        x->offset_counts = offset;
+        if (homed) {
+            /* The first pulse homes: its side from this step on. */
+            index_watch_unknown(x);
+            x->homed = true;
+            m->all_homed = m->index[(i + 1u) % 3u].homed && m->index[(i + 2u) % 3u].homed;
+        }
+        return faults;
+    }
+    /* Homed before but no longer (an estimator started anew): the pulse counts, then not. */
+    if (index_slipped(x, offset)) {
+        faults |= MONITOR_FAULT_INDEX;
+    }
+    x->seen = true;
+    x->missing = 0u;
+    x->offset_counts = offset;
+    x->homed = false;
+    m->all_homed = false;
     return faults;
 }
 
@@ -402,10 +444,9 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *c,
     if ((index_flags & 0x2au) != 0u) {
         for (unsigned i = 0; i < 3; i++) {
             if ((index_flags & (1u << (2u * i + 1u))) != 0u) {
-                faults |= index_pulse(m, est, i);
+                faults = index_pulse(m, est, i, faults);
             }
         }
-        m->all_homed = m->index[0].homed && m->index[1].homed && m->index[2].homed;
     }
     for (unsigned i = 0; i < 3; i++) {
         struct monitor_index *x = &m->index[i];

@@ -113,13 +113,18 @@ struct monitor_index {
     int32_t counts_per_rev;      /**< of the steering joint, n */
     uint32_t count_scale;        /**< K = floor(2^32 / n) (monitor_window) */
     int32_t offset_counts;       /**< the steering offset after the last index pulse */
-    /** index_tolerance_counts in whole counts: an offset moved by more is a slip
-     * (INT32_MAX, none, for a NaN tolerance; -1, every pulse, below zero) */
-    int32_t tolerance_counts;
-    int8_t side;     /**< -1, +1: which side of the index angle; 0 unknown */
-    bool homed;      /**< the estimator's homed flag after the last index pulse */
-    bool seen;       /**< an index pulse since the last pass */
-    uint8_t missing; /**< passes in a row without a pulse */
+    /*
+     * The slip test on the difference d of two offsets, |d| < n: the offset moved by
+     * min(|d|, n - |d|) counts, a slip where that is above index_tolerance_counts
+     * in whole counts T (monitor.c's whole_counts_below()), which is where |d| is in
+     * [T + 1, n - T - 1]: where |d| - slip_low < slip_span (unsigned).
+     */
+    uint32_t slip_low;  /**< T + 1 */
+    uint32_t slip_span; /**< the run's length (0: no slip, UINT32_MAX: every pulse) */
+    int8_t side;        /**< -1, +1: which side of the index angle; 0 unknown */
+    bool homed;         /**< the estimator's homed flag after the last index pulse */
+    bool seen;          /**< an index pulse since the last pass */
+    uint8_t missing;    /**< passes in a row without a pulse */
     /* The side windows, from the index angle: (+band, +1 rad), (-1 rad, -band), and
      * both with the band between (the side not known). */
     struct monitor_window pos, neg, both;

@@ -879,6 +879,98 @@ static void least_floor_force_lowers_the_floor_forces_for_the_same_force(void **
     }
 }
 
+/* xorshift32: a fixed sequence of test values. */
+static uint32_t index_test_next(uint32_t *x)
+{
+    *x ^= *x << 13;
+    *x ^= *x >> 17;
+    *x ^= *x << 5;
+    return *x;
+}
+
+/* x modulo n into [0, n), in 64 bits. */
+static int32_t index_test_wrap(int64_t x, int32_t n)
+{
+    const int64_t r = x % n;
+    return (int32_t)(r < 0 ? r + n : r);
+}
+
+static void
+index_pulses_set_the_offset_from_the_latch_and_fit_one_out_from_the_homed_count(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make_fixture(&f);
+    /* The default steering's count and small ones, where a step's counts since the
+     * latch exceed a turn (the exact modulo). */
+    const int32_t turns[4] = {f.cfg.counts_per_rev[1], 1000, 7, 1};
+    uint32_t seed = 12345u;
+    for (int t = 0; t < 4; t++) {
+        struct estimator_config cfg = f.cfg;
+        const int32_t n = turns[t];
+        for (unsigned i = 0; i < 3; i++) {
+            cfg.counts_per_rev[2u * i + 1u] = n;
+            cfg.steer_index_count[i] = index_test_wrap((int64_t)index_test_next(&seed), n);
+        }
+        for (int run = 0; run < 40; run++) {
+            uint16_t counts[6];
+            for (int k = 0; k < 6; k++) {
+                counts[k] = (uint16_t)index_test_next(&seed);
+            }
+            struct estimator est;
+            const float pose[3] = {0, 0, 0};
+            estimator_init(&est, &f.cfg, counts, pose, NULL);
+            for (int step = 0; step < 60; step++) {
+                int32_t before[6], moved[6];
+                for (int k = 0; k < 6; k++) {
+                    before[k] = est.joint[k].pos_counts;
+                    /* Mostly a few counts a step, at times the extremes of a 16-bit delta. */
+                    const uint32_t r = index_test_next(&seed);
+                    const int32_t move =
+                        (r & 7u) == 0u ? (int32_t)(int16_t)(r >> 16) : (int32_t)(r % 41u) - 20;
+                    counts[k] = (uint16_t)(counts[k] + (uint16_t)move);
+                    moved[k] = (int16_t)(uint16_t)move;
+                }
+                uint16_t latch[6];
+                for (int k = 0; k < 6; k++) {
+                    const uint32_t r = index_test_next(&seed);
+                    const uint16_t back[4] = {(uint16_t)(r % 9u), 0x8000u, 0x7fffu,
+                                              (uint16_t)(r >> 16)};
+                    latch[k] = (uint16_t)(counts[k] - back[(r >> 8) % 4u]);
+                }
+                const uint8_t flags = (uint8_t)(index_test_next(&seed) & 0x3fu);
+                bool homed[3];
+                int32_t offset[3];
+                for (unsigned i = 0; i < 3; i++) {
+                    homed[i] = est.steer_homed[i];
+                    offset[i] = est.steer_offset_counts[i];
+                }
+                estimator_update(&est, &cfg, &f.model, counts, flags, latch, 1e-3f);
+                unsigned n_homed = 0u;
+                for (unsigned i = 0; i < 3; i++) {
+                    const unsigned k = 2u * i + 1u;
+                    /* The position after this step's count (pos_counts), back to the latch. */
+                    const int32_t pos = est.joint[k].pos_counts;
+                    assert_int_equal(pos, index_test_wrap((int64_t)before[k] + moved[k], n));
+                    if ((flags & (1u << k)) != 0u) {
+                        const int32_t at_index = index_test_wrap(
+                            (int64_t)pos - (int16_t)(uint16_t)(counts[k] - latch[k]), n);
+                        offset[i] =
+                            index_test_wrap((int64_t)cfg.steer_index_count[i] - at_index, n);
+                        homed[i] = true;
+                    }
+                    assert_int_equal(est.steer_offset_counts[i], offset[i]);
+                    assert_int_equal(est.steer_homed[i], homed[i]);
+                    assert_int_equal(est.steer_count[i],
+                                     index_test_wrap((int64_t)pos + offset[i], n));
+                    n_homed += homed[i] ? 1u : 0u;
+                }
+                assert_int_equal(est.fit_one_out, n_homed == 2u);
+            }
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -900,6 +992,8 @@ int main(void)
         cmocka_unit_test(reference_heading_stays_wrapped_as_the_estimators),
         cmocka_unit_test(least_floor_force_lowers_the_floor_forces_for_the_same_force),
         cmocka_unit_test(gear_friction_is_left_out_only_where_it_is_zero),
+        cmocka_unit_test(
+            index_pulses_set_the_offset_from_the_latch_and_fit_one_out_from_the_homed_count),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

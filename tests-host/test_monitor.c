@@ -606,6 +606,156 @@ static void a_fault_stops_the_controller_and_latches_until_cleared(void **state)
     assert_int_equal(out.mode, CTL_MODE_HOLD);
 }
 
+/* xorshift32: a fixed sequence of test values. */
+static uint32_t next_value(uint32_t *x)
+{
+    *x ^= *x << 13;
+    *x ^= *x >> 17;
+    *x ^= *x << 5;
+    return *x;
+}
+
+/* The whole-count tolerance of @p tol as docs/safety.md defines the slip: counts above it. */
+static int64_t tolerance_whole(float tol)
+{
+    if (tol != tol || tol >= 2147483520.0f) {
+        return INT32_MAX;
+    }
+    return tol < 0.0f ? -1 : (int64_t)tol;
+}
+
+static void an_index_pulse_is_a_slip_where_the_offset_moved_more_than_the_tolerance(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const int32_t turns[6] = {f.est_cfg.counts_per_rev[1], 100, 8, 7, 2, 1};
+    uint32_t seed = 99u;
+    for (int t = 0; t < 6; t++) {
+        const int32_t n = turns[t];
+        const float half = 0.5f * (float)n;
+        const float tols[14] = {-1.0f,    -0.5f,       0.0f,        0.5f, 1.0f,
+                                2.9f,     half - 1.0f, half - 0.5f, half, half + 0.5f,
+                                (float)n, 1e12f,       (float)NAN,  35.0f};
+        for (int j = 0; j < 14; j++) {
+            make(&f);
+            f.cfg.index_tolerance_counts = tols[j];
+            for (unsigned i = 0; i < 3; i++) {
+                f.cfg.steer_counts_per_rev[i] = (float)n;
+                f.cfg.steer_rad_per_count[i] = 6.2831853f / (float)n;
+            }
+            const int64_t tol = tolerance_whole(tols[j]);
+            const int pairs = n <= 8 ? n * n : 400;
+            for (int p = 0; p < pairs; p++) {
+                const unsigned i = (unsigned)p % 3u;
+                const int32_t before = n <= 8 ? p / n : (int32_t)(next_value(&seed) % (uint32_t)n);
+                int32_t after = n <= 8 ? p % n : (int32_t)(next_value(&seed) % (uint32_t)n);
+                if (n > 8 && p % 4 == 0) {
+                    /* Near the tolerance either way, and across the offset's wrap. */
+                    const int32_t near = (int32_t)(next_value(&seed) % 5u) - 2 +
+                                         (int32_t)(tol < 0   ? 0
+                                                   : tol > n ? n
+                                                             : tol);
+                    after =
+                        (int32_t)(((int64_t)before + (p % 8 == 0 ? near : -near) + 2 * (int64_t)n) %
+                                  n);
+                }
+                f.est.steer_offset_counts[i] = before;
+                monitor_init(&f.m, &f.cfg, &f.est);
+                f.est.steer_offset_counts[i] = after;
+                const uint32_t faults = estimate(&f, 0, (uint8_t)(1u << (2u * i + 1u)));
+                int64_t moved = after - before;
+                moved = moved < 0 ? -moved : moved;
+                moved = n - moved < moved ? n - moved : moved;
+                assert_int_equal((faults & MONITOR_FAULT_INDEX) != 0u, moved > tol);
+                assert_int_equal(f.m.index[i].offset_counts, after);
+                assert_true(f.m.index[i].seen);
+                assert_int_equal(f.m.index[i].missing, 0);
+                assert_true(f.m.index[i].homed);
+                assert_true(f.m.all_homed);
+            }
+        }
+    }
+}
+
+/* The monitor's index state of one chain as the pulses leave it (no side events). */
+struct index_model {
+    int32_t offset;
+    bool homed, seen, side_reset;
+    uint8_t missing;
+};
+
+static void the_homed_flags_and_all_homed_follow_the_estimator_at_each_pulse(void **state)
+{
+    (void)state;
+    struct fixture f;
+    uint32_t seed = 7u;
+    for (int run = 0; run < 200; run++) {
+        make(&f);
+        struct index_model ref[3];
+        for (unsigned i = 0; i < 3; i++) {
+            f.est.steer_homed[i] = (next_value(&seed) & 1u) != 0u;
+            f.est.steer_offset_counts[i] = (int32_t)(next_value(&seed) % 1000u);
+            /* Far from the index angle: no side event. */
+            f.cfg.index_rad[i] = 0.0f;
+            f.est.steer_count[i] = count_of(&f, 3.0f);
+            ref[i] = (struct index_model){f.est.steer_offset_counts[i], f.est.steer_homed[i], false,
+                                          false, 0u};
+        }
+        monitor_init(&f.m, &f.cfg, &f.est);
+        for (int step = 0; step < 30; step++) {
+            const uint32_t r = next_value(&seed);
+            const uint8_t index_flags = (uint8_t)(r & 0x3fu);
+            for (unsigned i = 0; i < 3; i++) {
+                if ((index_flags & (1u << (2u * i + 1u))) == 0u) {
+                    continue;
+                }
+                /* Mostly homed by the pulse; at times not (an estimator started anew). */
+                f.est.steer_homed[i] = ((r >> (8u + i)) & 7u) != 0u;
+                f.est.steer_offset_counts[i] =
+                    ((r >> 16) & 1u) != 0u ? ref[i].offset : (int32_t)(next_value(&seed) % 1000u);
+            }
+            uint32_t want = 0u;
+            for (unsigned i = 0; i < 3; i++) {
+                if ((index_flags & (1u << (2u * i + 1u))) == 0u) {
+                    continue;
+                }
+                struct index_model *x = &ref[i];
+                if (x->homed) {
+                    int32_t moved = f.est.steer_offset_counts[i] - x->offset;
+                    moved = moved < 0 ? -moved : moved;
+                    const int32_t around = f.est_cfg.counts_per_rev[2u * i + 1u] - moved;
+                    moved = around < moved ? around : moved;
+                    if ((float)moved > f.cfg.index_tolerance_counts) {
+                        want |= MONITOR_FAULT_INDEX;
+                    }
+                    x->seen = true;
+                    x->missing = 0u;
+                } else if (f.est.steer_homed[i]) {
+                    x->side_reset = true;
+                }
+                x->offset = f.est.steer_offset_counts[i];
+                x->homed = f.est.steer_homed[i];
+            }
+            const uint32_t faults = estimate(&f, 0, index_flags);
+            assert_int_equal(faults & MONITOR_FAULT_INDEX, want);
+            for (unsigned i = 0; i < 3; i++) {
+                const struct monitor_index *x = &f.m.index[i];
+                assert_int_equal(x->offset_counts, ref[i].offset);
+                assert_int_equal(x->homed, ref[i].homed);
+                assert_int_equal(x->seen, ref[i].seen);
+                assert_int_equal(x->missing, ref[i].missing);
+                if (ref[i].side_reset) {
+                    assert_int_equal(x->side, 0);
+                    assert_memory_equal(&x->watch, &x->both, sizeof(x->watch));
+                    ref[i].side_reset = false;
+                }
+            }
+            assert_int_equal(f.m.all_homed, ref[0].homed && ref[1].homed && ref[2].homed);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -625,6 +775,8 @@ int main(void)
         cmocka_unit_test(an_index_off_its_angle_or_missing_twice_is_a_fault),
         cmocka_unit_test(the_index_windows_in_counts_hold_the_counts_of_their_binary_angles),
         cmocka_unit_test(a_fault_stops_the_controller_and_latches_until_cleared),
+        cmocka_unit_test(an_index_pulse_is_a_slip_where_the_offset_moved_more_than_the_tolerance),
+        cmocka_unit_test(the_homed_flags_and_all_homed_follow_the_estimator_at_each_pulse),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
