@@ -53,10 +53,13 @@ out=$("$bin" replay "$tmp/short.oclog" --check 2>&1) && echo "$out" | grep -q "s
 
 # The budget holds in the modes with the costliest steps (docs/step-cost.md):
 # velocity ramps on every axis, a STOP taken during one, an index pulse in a
-# ramp, homing with a caster still unknown. Each log replays bit-exactly.
+# ramp, the three steering index pulses and a STOP in one step (step 167 of
+# the casters started at 5, 3.52 and 4.3 degrees), homing with a caster still
+# unknown. Each log replays bit-exactly.
 for mode in "--velocity -1,0.5,-2 --stop-at 1.5 --duration 2" \
     "--velocity 1,1,2 --stop-at 0.5 --duration 1" \
     "--velocity -1,-0.002,-0.5 --stop-at 1.2 --duration 1.3" \
+    "--velocity 0,-0.3,0 --initial-phi 5,3.52,4.3 --stop-at 0.167 --duration 0.3" \
     "--trajectory ellipse --home yes --initial-phi -3,-3,-20 --duration 0.5"; do
     # shellcheck disable=SC2086
     res=$("$bin" hil --qemu "$elf" $mode --out "$tmp/mode.oclog" 2>&1)
