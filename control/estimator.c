@@ -188,7 +188,7 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
     for (unsigned k = 0; k < ACTUATOR_NJOINT; k++) {
         est->joint[k].last_count = counts[k];
         est->joint[k].pos_counts = 0;
-        est->joint[k].est_lead_counts = 0.0f;
+        est->joint[k].est_lead_rad = 0.0f;
         est->joint[k].est_vel_counts_s = 0.0f;
         est->joint_rate_rad_s[k] = 0.0f;
         est->delta_counts[k] = 0;
@@ -266,18 +266,20 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
             /* Only the steering angles are read from the position (steer_count_of()). */
             j->pos_counts = wrap_near(j->pos_counts + delta, config->counts_per_rev[k]);
         }
-        const float delta_f = (float)delta;
-        step_rad[k] = delta_f * config->rad_per_count[k];
+        const float step = (float)delta * config->rad_per_count[k];
+        step_rad[k] = step;
 
         /*
-         * Tracking observer, relative to the measured count: predict, then
-         * correct by the count error e = -predicted lead (gains 2 w_n dt and
+         * Tracking observer, relative to the measured angle: predict, then
+         * correct by the angle error e = -predicted lead (gains 2 w_n dt and
          * w_n^2 dt).
          */
-        const float lead = j->est_lead_counts + dt_s * j->est_vel_counts_s - delta_f;
-        j->est_lead_counts = keep * lead;
-        j->est_vel_counts_s -= k_vel * lead;
-        est->joint_rate_rad_s[k] = j->est_vel_counts_s * config->rad_per_count[k];
+        /* The fault injection's hook adds zero (estimator_joint::est_vel_counts_s). */
+        const float rate = k == 0u ? est->joint_rate_rad_s[k] + j->est_vel_counts_s
+                                   : est->joint_rate_rad_s[k];
+        const float lead = j->est_lead_rad + dt_s * rate - step;
+        j->est_lead_rad = keep * lead;
+        est->joint_rate_rad_s[k] = rate - k_vel * lead;
     }
     /* Bits 1, 3, 5: the steering joints' index pulses (rare: one a turn). */
     if ((index_flags & 0x2au) != 0u) {

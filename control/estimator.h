@@ -7,8 +7,9 @@
  * Steering positions are kept as integer counts modulo one joint revolution,
  * so endless rotation never loses resolution or drifts; the wheels' angles
  * are not needed (their increments are). Rates come from a
- * second-order tracking observer per joint (a PLL on the count): position and
- * velocity estimates corrected by the wrapped count error with gains
+ * second-order tracking observer per joint (a PLL on the angle, kept in rad
+ * relative to the measured one): position and velocity estimates corrected by
+ * the error against the wrapped count difference with gains
  * 2 w_n and w_n^2 (docs/control.md), stable for w_n dt < 1.
  */
 #ifndef OMNICASTER_ESTIMATOR_H
@@ -74,9 +75,12 @@ struct estimator_joint {
     /** measured position of a steering joint, [0, counts_per_rev); a drive
      * joint's is not kept (stays 0: nothing reads a wheel's angle) */
     int32_t pos_counts;
-    /** observer position minus the measured one, counts: small, so the
-     * observer keeps its resolution at any angle and never wraps */
-    float est_lead_counts;
+    /** observer position minus the measured one, rad: small, so the
+     * observer keeps its resolution at any angle and never wraps (its
+     * velocity is estimator::joint_rate_rad_s) */
+    float est_lead_rad;
+    /** fault injection only (ctl_step()'s MONITOR_INPUT_TEST_NAN writes a NaN
+     * here): added to joint 0's velocity each step, otherwise 0 */
     float est_vel_counts_s;
 };
 
@@ -91,6 +95,7 @@ struct estimator {
     /** absolute steering angles as counts, [0, counts_per_rev): pos_counts plus
      * the offset (estimator_phi_rad() gives the angle) */
     int32_t steer_count[ROBOT_NCHAIN];
+    /** the observers' velocities, rad/s (their state) */
     float joint_rate_rad_s[ACTUATOR_NJOINT];
     /** this step's counter difference of each joint, wrap-safe (the monitor's too) */
     int32_t delta_counts[ACTUATOR_NJOINT];
