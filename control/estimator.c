@@ -275,8 +275,8 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
          * w_n^2 dt).
          */
         /* The fault injection's hook adds zero (estimator_joint::est_vel_counts_s). */
-        const float rate = k == 0u ? est->joint_rate_rad_s[k] + j->est_vel_counts_s
-                                   : est->joint_rate_rad_s[k];
+        const float rate =
+            k == 0u ? est->joint_rate_rad_s[k] + j->est_vel_counts_s : est->joint_rate_rad_s[k];
         const float lead = j->est_lead_rad + dt_s * rate - step;
         j->est_lead_rad = keep * lead;
         est->joint_rate_rad_s[k] = rate - k_vel * lead;
