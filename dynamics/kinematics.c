@@ -203,7 +203,7 @@ void kin_geometry_build_grams(const struct robot_model *model, const struct kin_
         }
     }
     /* (d/r)^2: theta_0 = -(d/r) eta_1 and theta_1 = (d/r) eta_0 (chain_rows()) */
-    const float rows_sq = model->d_over_r * model->d_over_r;
+    const float rows_sq = model->d_over_r_sq;
     struct kin_grams sum, g;
     chain_grams(eta[0], theta[0], &sum);
     chain_grams(eta[1], theta[1], &g);
@@ -334,7 +334,7 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     const float weighted_ratio = steer_weight * model->d_over_r;
     const float steer_ratio_sq = weighted_ratio * weighted_ratio;
     ls->geom = geom;
-    ls->wheel_sq_m2 = model->r_m * model->r_m;
+    ls->wheel_sq_m2 = model->r_sq_m2;
     ls->steer_sq_m2 = weighted_d * weighted_d;
     ls->steer_ratio_sq = steer_ratio_sq;
     ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);

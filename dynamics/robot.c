@@ -104,6 +104,8 @@ enum robot_params_status robot_model_init(struct robot_model *model,
     model->inv_d_1_m = 1.0f / params->d_m;
     model->r_over_d = params->r_m / params->d_m;
     model->d_over_r = params->d_m / params->r_m;
+    model->r_sq_m2 = params->r_m * params->r_m;
+    model->d_over_r_sq = model->d_over_r * model->d_over_r;
     model->m_platform_kg = params->m_platform_kg;
     model->i_platform_z_kgm2 = params->i_platform_z_kgm2;
     model->wheel_dynamics = wheel_dynamics;

@@ -54,6 +54,8 @@ struct robot_model {
     float r_m, d_m, h_m;
     float inv_r_1_m, inv_d_1_m;
     float r_over_d, d_over_r;
+    float r_sq_m2;     /**< r^2 (the fit's residual) */
+    float d_over_r_sq; /**< (d/r)^2 (the geometry's theta sums from its eta sums) */
     float m_platform_kg, i_platform_z_kgm2;
     float i_eta_kgm2;      /**< chain inertia on eta: I_wheel_z + I_link_z + m_link p^2 */
     float i_theta_kgm2;    /**< chain inertia on theta: I_axle + (m_wheel + m_link) r^2 + rotor */
