@@ -25,7 +25,7 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
 
     if (model->wheel_dynamics) {
         /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
-        const bool steer_rotor = model->i_phi_kgm2 != 0.0f;
+        const bool steer_rotor = model->steer_rotor;
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
             /*
              * Velocity-product joint accelerations (dG_inv/dphi phi_dot) nu,

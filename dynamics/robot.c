@@ -125,6 +125,7 @@ enum robot_params_status robot_model_init(struct robot_model *model,
         model->i_phi_kgm2 = 0.0f;
         model->m_link_r_p_kgm2 = 0.0f;
     }
+    model->steer_rotor = model->i_phi_kgm2 != 0.0f;
     model->vp_eta_phi_kgm2 = -(model->i_eta_kgm2 + model->i_phi_kgm2) * model->r_over_d;
     model->vp_theta_kgm2 = model->i_theta_kgm2 * model->d_over_r;
     model->vp_phi_kgm2 = model->i_phi_kgm2 * model->r_over_d;

@@ -67,6 +67,7 @@ struct robot_model {
     float vp_theta_kgm2;
     float vp_phi_kgm2;
     bool wheel_dynamics; /**< false: platform only (wheels and links massless) */
+    bool steer_rotor;    /**< i_phi_kgm2 != 0 (the default robot has none): its terms count */
 };
 
 /**
