@@ -175,7 +175,8 @@ static inline void geometry_inertia(const struct robot_model *model, const struc
     /*
      * Without wheel dynamics the chain inertias are zero (robot_model_init()):
      * the platform plus zero products is the platform's bits wherever the
-     * geometry is finite, so the flag needs no test here.
+     * geometry is finite (off the diagonal a zero of either sign), so the
+     * flag needs no test here.
      */
     /* Locals: a store to @p i_uu might alias the model, forcing reloads. */
     const float i_eta = model->i_eta_kgm2, i_theta = model->i_theta_kgm2;
@@ -184,7 +185,10 @@ static inline void geometry_inertia(const struct robot_model *model, const struc
     const bool steer_rotor = i_phi != 0.0f;
     for (int k = 0; k < SYM3_N; k++) {
         const float wheel = i_eta * all->eta[k] + i_theta * all->theta[k];
-        i_uu[k] = platform[k] + (steer_rotor ? wheel + i_phi * all->phi[k] : wheel);
+        const float chains = steer_rotor ? wheel + i_phi * all->phi[k] : wheel;
+        /* The platform's off-diagonal zeros need no addition. */
+        const bool diagonal = k == SYM3_00 || k == SYM3_11 || k == SYM3_22;
+        i_uu[k] = diagonal ? platform[k] + chains : chains;
     }
 }
 
