@@ -142,8 +142,10 @@ static void steer_trig(struct kin_trig *trig, const struct estimator_config *con
     const int32_t *count = est->steer_count;
     const struct estimator_trig_table *t = &config->steer_trig;
     if (t->counts_per_rev != 0) {
+        /* The coarse table's start once: per count, its offset would be added again. */
+        const float(*coarse)[2] = t->coarse;
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
-            const float *a = t->coarse[(uint32_t)count[i] / ESTIMATOR_TRIG_FINE];
+            const float *a = coarse[(uint32_t)count[i] / ESTIMATOR_TRIG_FINE];
             const float *b = t->fine[(uint32_t)count[i] % ESTIMATOR_TRIG_FINE];
             /* Locals: a store to @p trig might alias the table, forcing reloads. */
             const float sa = a[0], ca = a[1], sb = b[0], cb = b[1];

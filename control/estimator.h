@@ -46,9 +46,11 @@
 #define ESTIMATOR_TRIG_COARSE_MAX 1024
 
 struct estimator_trig_table {
-    int32_t counts_per_rev;                     /**< of all three steering joints; 0: no table */
+    int32_t counts_per_rev; /**< of all three steering joints; 0: no table */
+    /** sin, cos of lo + 1/2 counts; first, within a load's offset of the
+     * configuration's start (the coarse table's start is added once a step) */
+    float fine[ESTIMATOR_TRIG_FINE][2];
     float coarse[ESTIMATOR_TRIG_COARSE_MAX][2]; /**< sin, cos of hi * FINE counts */
-    float fine[ESTIMATOR_TRIG_FINE][2];         /**< sin, cos of lo + 1/2 counts */
 };
 
 /** Constants derived from the actuator parameters and the observer bandwidth. */
