@@ -50,9 +50,11 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
             const float q_theta = eta_dot * (model->vp_theta_kgm2 * phi_dot + m_rp * eta_dot);
             const float *g_eta = geom->g_eta[i];
             const float *g_theta = geom->g_theta[i];
-            for (int a = 0; a < 3; a++) {
-                h[a] += g_eta[a] * q_eta_phi + g_theta[a] * q_theta;
-            }
+            h[0] += g_eta[0] * q_eta_phi + g_theta[0] * q_theta;
+            h[1] += g_eta[1] * q_eta_phi + g_theta[1] * q_theta;
+            /* h[2] starts at the first chain's term: 0 + term is term (but for a zero's sign). */
+            const float term_w = g_eta[2] * q_eta_phi + g_theta[2] * q_theta;
+            h[2] = i == 0u ? term_w : h[2] + term_w;
             if (steer_rotor) {
                 h[2] += model->vp_phi_kgm2 * theta_dot * phi_dot; /* q_phi */
             }
