@@ -9,9 +9,9 @@ void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *j
 }
 
 /* I_uu (packed) and h at the configuration @p geom: the body of dyn_evaluate_geometry(). */
-static inline void terms_packed(const struct robot_model *model, const struct kin_geometry *geom,
-                                const float nu[3], const float rates[ROBOT_NCHAIN][3],
-                                float i_uu[SYM3_N], float h[3])
+static inline void terms_packed_of(const struct robot_model *model, const struct kin_geometry *geom,
+                                   const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                                   bool wheel_dynamics, float i_uu[SYM3_N], float h[3])
 {
     /* The geometry's I_uu, built with it (kin_geometry::inertia). */
     for (int k = 0; k < SYM3_N; k++) {
@@ -23,7 +23,7 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
     h[1] = m_p * nu[2] * nu[0];
     h[2] = 0.0f;
 
-    if (model->wheel_dynamics) {
+    if (wheel_dynamics) {
         /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
         const bool steer_rotor = model->steer_rotor;
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
@@ -62,6 +62,13 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
     }
 }
 
+static inline void terms_packed(const struct robot_model *model, const struct kin_geometry *geom,
+                                const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                                float i_uu[SYM3_N], float h[3])
+{
+    terms_packed_of(model, geom, nu, rates, model->wheel_dynamics, i_uu, h);
+}
+
 void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geometry *geom,
                            const float nu[3], const float rates[ROBOT_NCHAIN][3],
                            struct dyn_terms *terms)
@@ -83,11 +90,23 @@ void dyn_force_geometry(const struct robot_model *model, const struct kin_geomet
                         const float nu[3], const float rates[ROBOT_NCHAIN][3],
                         const float nu_dot[3], float t[3])
 {
+    /*
+     * Two paths, each with its own h: merged after the test, h went through
+     * the stack.
+     */
     float i_uu[SYM3_N], h[3];
-    terms_packed(model, geom, nu, rates, i_uu, h);
-    sym3_mul_vec(i_uu, nu_dot, t);
-    for (int a = 0; a < 3; a++) {
-        t[a] += h[a];
+    if (model->wheel_dynamics) {
+        terms_packed_of(model, geom, nu, rates, true, i_uu, h);
+        sym3_mul_vec(i_uu, nu_dot, t);
+        for (int a = 0; a < 3; a++) {
+            t[a] += h[a];
+        }
+    } else {
+        terms_packed_of(model, geom, nu, rates, false, i_uu, h);
+        sym3_mul_vec(i_uu, nu_dot, t);
+        for (int a = 0; a < 3; a++) {
+            t[a] += h[a];
+        }
     }
 }
 
