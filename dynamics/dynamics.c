@@ -50,8 +50,14 @@ static inline void terms_packed_of(const struct robot_model *model, const struct
             const float q_theta = eta_dot * (model->vp_theta_kgm2 * phi_dot + m_rp * eta_dot);
             const float *g_eta = geom->g_eta[i];
             const float *g_theta = geom->g_theta[i];
-            h[0] += g_eta[0] * q_eta_phi + g_theta[0] * q_theta;
-            h[1] += g_eta[1] * q_eta_phi + g_theta[1] * q_theta;
+            /*
+             * g_theta's x and y entries are (d/r) (-g_eta[1], g_eta[0])
+             * (kin_geometry_build()): two loads fewer a chain for a product
+             * (the same bits for r = d, as the default robot's).
+             */
+            const float q_theta_dr = model->d_over_r * q_theta;
+            h[0] += g_eta[0] * q_eta_phi - g_eta[1] * q_theta_dr;
+            h[1] += g_eta[1] * q_eta_phi + g_eta[0] * q_theta_dr;
             /* h[2] starts at the first chain's term: 0 + term is term (but for a zero's sign). */
             const float term_w = g_eta[2] * q_eta_phi + g_theta[2] * q_theta;
             h[2] = i == 0u ? term_w : h[2] + term_w;
