@@ -182,7 +182,7 @@ static inline void geometry_inertia(const struct robot_model *model, const struc
     const float i_eta = model->i_eta_kgm2, i_theta = model->i_theta_kgm2;
     const float i_phi = model->i_phi_kgm2;
     /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
-    const bool steer_rotor = i_phi != 0.0f;
+    const bool steer_rotor = model->steer_rotor;
     for (int k = 0; k < SYM3_N; k++) {
         const float wheel = i_eta * all->eta[k] + i_theta * all->theta[k];
         const float chains = steer_rotor ? wheel + i_phi * all->phi[k] : wheel;
