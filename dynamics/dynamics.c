@@ -9,9 +9,9 @@ void dyn_evaluate(const struct robot_model *model, const struct kin_jacobians *j
 }
 
 /* I_uu (packed) and h at the configuration @p geom: the body of dyn_evaluate_geometry(). */
-static inline void terms_packed(const struct robot_model *model, const struct kin_geometry *geom,
-                                const float nu[3], const float rates[ROBOT_NCHAIN][3],
-                                float i_uu[SYM3_N], float h[3])
+static inline void terms_packed_of(const struct robot_model *model, const struct kin_geometry *geom,
+                                   const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                                   bool wheel_dynamics, float i_uu[SYM3_N], float h[3])
 {
     /* The geometry's I_uu, built with it (kin_geometry::inertia). */
     for (int k = 0; k < SYM3_N; k++) {
@@ -23,9 +23,9 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
     h[1] = m_p * nu[2] * nu[0];
     h[2] = 0.0f;
 
-    if (model->wheel_dynamics) {
+    if (wheel_dynamics) {
         /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
-        const bool steer_rotor = model->i_phi_kgm2 != 0.0f;
+        const bool steer_rotor = model->steer_rotor;
         for (unsigned i = 0; i < ROBOT_NCHAIN; i++) {
             /*
              * Velocity-product joint accelerations (dG_inv/dphi phi_dot) nu,
@@ -50,14 +50,29 @@ static inline void terms_packed(const struct robot_model *model, const struct ki
             const float q_theta = eta_dot * (model->vp_theta_kgm2 * phi_dot + m_rp * eta_dot);
             const float *g_eta = geom->g_eta[i];
             const float *g_theta = geom->g_theta[i];
-            for (int a = 0; a < 3; a++) {
-                h[a] += g_eta[a] * q_eta_phi + g_theta[a] * q_theta;
-            }
+            /*
+             * g_theta's x and y entries are (d/r) (-g_eta[1], g_eta[0])
+             * (kin_geometry_build()): two loads fewer a chain for a product
+             * (the same bits for r = d, as the default robot's).
+             */
+            const float q_theta_dr = model->d_over_r * q_theta;
+            h[0] += g_eta[0] * q_eta_phi - g_eta[1] * q_theta_dr;
+            h[1] += g_eta[1] * q_eta_phi + g_eta[0] * q_theta_dr;
+            /* h[2] starts at the first chain's term: 0 + term is term (but for a zero's sign). */
+            const float term_w = g_eta[2] * q_eta_phi + g_theta[2] * q_theta;
+            h[2] = i == 0u ? term_w : h[2] + term_w;
             if (steer_rotor) {
                 h[2] += model->vp_phi_kgm2 * theta_dot * phi_dot; /* q_phi */
             }
         }
     }
+}
+
+static inline void terms_packed(const struct robot_model *model, const struct kin_geometry *geom,
+                                const float nu[3], const float rates[ROBOT_NCHAIN][3],
+                                float i_uu[SYM3_N], float h[3])
+{
+    terms_packed_of(model, geom, nu, rates, model->wheel_dynamics, i_uu, h);
 }
 
 void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geometry *geom,
@@ -81,11 +96,23 @@ void dyn_force_geometry(const struct robot_model *model, const struct kin_geomet
                         const float nu[3], const float rates[ROBOT_NCHAIN][3],
                         const float nu_dot[3], float t[3])
 {
+    /*
+     * Two paths, each with its own h: merged after the test, h went through
+     * the stack.
+     */
     float i_uu[SYM3_N], h[3];
-    terms_packed(model, geom, nu, rates, i_uu, h);
-    sym3_mul_vec(i_uu, nu_dot, t);
-    for (int a = 0; a < 3; a++) {
-        t[a] += h[a];
+    if (model->wheel_dynamics) {
+        terms_packed_of(model, geom, nu, rates, true, i_uu, h);
+        sym3_mul_vec(i_uu, nu_dot, t);
+        for (int a = 0; a < 3; a++) {
+            t[a] += h[a];
+        }
+    } else {
+        terms_packed_of(model, geom, nu, rates, false, i_uu, h);
+        sym3_mul_vec(i_uu, nu_dot, t);
+        for (int a = 0; a < 3; a++) {
+            t[a] += h[a];
+        }
     }
 }
 

@@ -175,16 +175,20 @@ static inline void geometry_inertia(const struct robot_model *model, const struc
     /*
      * Without wheel dynamics the chain inertias are zero (robot_model_init()):
      * the platform plus zero products is the platform's bits wherever the
-     * geometry is finite, so the flag needs no test here.
+     * geometry is finite (off the diagonal a zero of either sign), so the
+     * flag needs no test here.
      */
     /* Locals: a store to @p i_uu might alias the model, forcing reloads. */
     const float i_eta = model->i_eta_kgm2, i_theta = model->i_theta_kgm2;
     const float i_phi = model->i_phi_kgm2;
     /* Without a steering rotor (I_phi = 0, the default robot) its terms are zero. */
-    const bool steer_rotor = i_phi != 0.0f;
+    const bool steer_rotor = model->steer_rotor;
     for (int k = 0; k < SYM3_N; k++) {
         const float wheel = i_eta * all->eta[k] + i_theta * all->theta[k];
-        i_uu[k] = platform[k] + (steer_rotor ? wheel + i_phi * all->phi[k] : wheel);
+        const float chains = steer_rotor ? wheel + i_phi * all->phi[k] : wheel;
+        /* The platform's off-diagonal zeros need no addition. */
+        const bool diagonal = k == SYM3_00 || k == SYM3_11 || k == SYM3_22;
+        i_uu[k] = diagonal ? platform[k] + chains : chains;
     }
 }
 
@@ -203,7 +207,7 @@ void kin_geometry_build_grams(const struct robot_model *model, const struct kin_
         }
     }
     /* (d/r)^2: theta_0 = -(d/r) eta_1 and theta_1 = (d/r) eta_0 (chain_rows()) */
-    const float rows_sq = model->d_over_r * model->d_over_r;
+    const float rows_sq = model->d_over_r_sq;
     struct kin_grams sum, g;
     chain_grams(eta[0], theta[0], &sum);
     chain_grams(eta[1], theta[1], &g);
@@ -334,7 +338,7 @@ bool kin_ls_prepare(const struct robot_model *model, const struct kin_geometry *
     const float weighted_ratio = steer_weight * model->d_over_r;
     const float steer_ratio_sq = weighted_ratio * weighted_ratio;
     ls->geom = geom;
-    ls->wheel_sq_m2 = model->r_m * model->r_m;
+    ls->wheel_sq_m2 = model->r_sq_m2;
     ls->steer_sq_m2 = weighted_d * weighted_d;
     ls->steer_ratio_sq = steer_ratio_sq;
     ls->all_chains = use_chain == NULL || (use_chain[0] && use_chain[1] && use_chain[2]);
