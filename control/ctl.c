@@ -658,7 +658,7 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
 {
     const struct ctl_config *cfg = ctl->config;
     if ((inputs->flags & MONITOR_INPUT_TEST_NAN) != 0u) {
-        ctl->est.joint[0].est_vel_counts_s = __builtin_nanf(""); /* observer state */
+        ctl->est.joint_rate_rad_s[0] = __builtin_nanf(""); /* the observer's velocity state */
     }
     estimator_update(&ctl->est, &cfg->est, &cfg->model, inputs->counts, inputs->index_flags,
                      inputs->index_counts, dt_s);

@@ -191,7 +191,6 @@ void estimator_init(struct estimator *est, const struct estimator_config *config
         est->joint[k].last_count = counts[k];
         est->joint[k].pos_counts = 0;
         est->joint[k].est_lead_rad = 0.0f;
-        est->joint[k].est_vel_counts_s = 0.0f;
         est->joint_rate_rad_s[k] = 0.0f;
         est->delta_counts[k] = 0;
     }
@@ -280,9 +279,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
          * correct by the angle error e = -predicted lead (gains 2 w_n dt and
          * w_n^2 dt).
          */
-        /* The fault injection's hook adds zero (estimator_joint::est_vel_counts_s). */
-        const float rate =
-            k == 0u ? est->joint_rate_rad_s[k] + j->est_vel_counts_s : est->joint_rate_rad_s[k];
+        const float rate = est->joint_rate_rad_s[k];
         const float lead = j->est_lead_rad + dt_s * rate - step;
         j->est_lead_rad = keep * lead;
         est->joint_rate_rad_s[k] = rate - k_vel * lead;
@@ -330,7 +327,7 @@ void estimator_update(struct estimator *est, const struct estimator_config *conf
         est->pose[2] = fmath_wrap_pi(est->pose[2]);
         /* Into locals: a store to est might alias the sine table, forcing a reload. */
         float sin_heading, cos_heading;
-        fmath_sincosf_near(est->pose[2], &sin_heading, &cos_heading);
+        fmath_sincosf_in_range(est->pose[2], &sin_heading, &cos_heading); /* wrapped above */
         est->sin_heading = sin_heading;
         est->cos_heading = cos_heading;
     } else {

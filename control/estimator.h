@@ -81,9 +81,6 @@ struct estimator_joint {
      * observer keeps its resolution at any angle and never wraps (its
      * velocity is estimator::joint_rate_rad_s) */
     float est_lead_rad;
-    /** fault injection only (ctl_step()'s MONITOR_INPUT_TEST_NAN writes a NaN
-     * here): added to joint 0's velocity each step, otherwise 0 */
-    float est_vel_counts_s;
 };
 
 /** Estimated state; read the public fields, change it only through the functions. */
