@@ -160,8 +160,8 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         begin_stop(ctl); /* in every mode, with faults too: first, the one to be quick */
         return CTL_COMMAND_ACCEPTED;
     }
-    if (ctl->faults != 0u && cmd->kind != CTL_CMD_IDLE && cmd->kind != CTL_CMD_STOP &&
-        cmd->kind != CTL_CMD_CLEAR_FAULT && cmd->kind != CTL_CMD_NONE) {
+    if (ctl->faults != 0u && cmd->kind != CTL_CMD_IDLE && cmd->kind != CTL_CMD_CLEAR_FAULT &&
+        cmd->kind != CTL_CMD_NONE) {
         return cmd->kind <= CTL_CMD_CLEAR_FAULT ? CTL_COMMAND_REJECTED_MODE
                                                 : CTL_COMMAND_REJECTED_KIND;
     }

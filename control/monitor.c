@@ -311,8 +311,7 @@ static bool index_slipped(const struct monitor_index *x, int32_t offset)
 {
     /* Both offsets in [0, n): whole counts, exact, |d| < n. */
     const int32_t d = offset - x->offset_counts;
-    const int32_t sign = d >> 31; /* arithmetic (GCC and Clang define it so) */
-    const uint32_t moved = (uint32_t)((d ^ sign) - sign);
+    const uint32_t moved = (uint32_t)(d < 0 ? -d : d);
     return moved - x->slip_low < x->slip_span;
 }
 
