@@ -240,8 +240,7 @@ static void home_on_index(struct estimator *est, const struct estimator_config *
     /* Homed once, homed for good: the flags change at the first pulse only. */
     if (!est->steer_homed[i]) {
         est->steer_homed[i] = true;
-        /* Two homed now where one of the other two was (two_homed()). */
-        est->fit_one_out = est->steer_homed[(i + 1u) % 3u] != est->steer_homed[(i + 2u) % 3u];
+        est->fit_one_out = two_homed(est);
     }
 }
 

@@ -342,7 +342,7 @@ static uint32_t index_pulse(struct monitor *m, const struct estimator *est, unsi
             /* The first pulse homes: its side from this step on. */
             index_watch_unknown(x);
             x->homed = true;
-            m->all_homed = m->index[(i + 1u) % 3u].homed && m->index[(i + 2u) % 3u].homed;
+            m->all_homed = m->index[0].homed && m->index[1].homed && m->index[2].homed;
         }
         return faults;
     }
