@@ -92,27 +92,28 @@ void dyn_evaluate_geometry(const struct robot_model *model, const struct kin_geo
     }
 }
 
+/* T = I_uu nu_dot + h with or without the wheel dynamics (a constant in each caller). */
+static inline __attribute__((always_inline)) void
+force_of(const struct robot_model *model, const struct kin_geometry *geom, const float nu[3],
+         const float rates[ROBOT_NCHAIN][3], const float nu_dot[3], bool wheel_dynamics, float t[3])
+{
+    float i_uu[SYM3_N], h[3];
+    terms_packed_of(model, geom, nu, rates, wheel_dynamics, i_uu, h);
+    sym3_mul_vec(i_uu, nu_dot, t);
+    for (int a = 0; a < 3; a++) {
+        t[a] += h[a];
+    }
+}
+
 void dyn_force_geometry(const struct robot_model *model, const struct kin_geometry *geom,
                         const float nu[3], const float rates[ROBOT_NCHAIN][3],
                         const float nu_dot[3], float t[3])
 {
-    /*
-     * Two paths, each with its own h: merged after the test, h went through
-     * the stack.
-     */
-    float i_uu[SYM3_N], h[3];
+    /* Two paths, each with its own h: merged after the test, h went through the stack. */
     if (model->wheel_dynamics) {
-        terms_packed_of(model, geom, nu, rates, true, i_uu, h);
-        sym3_mul_vec(i_uu, nu_dot, t);
-        for (int a = 0; a < 3; a++) {
-            t[a] += h[a];
-        }
+        force_of(model, geom, nu, rates, nu_dot, true, t);
     } else {
-        terms_packed_of(model, geom, nu, rates, false, i_uu, h);
-        sym3_mul_vec(i_uu, nu_dot, t);
-        for (int a = 0; a < 3; a++) {
-            t[a] += h[a];
-        }
+        force_of(model, geom, nu, rates, nu_dot, false, t);
     }
 }
 
