@@ -35,14 +35,17 @@ bool ctl_config_default(struct ctl_config *config, const struct robot_params *ro
     config->velocity_limits.vel_max[2] = 2.0f;
     config->velocity_limits.accel_max[2] = 4.0f;
     config->velocity_limits.jerk_max[2] = 20.0f;
-    config->stop_decel_1_s2 = 0.5f;
+    config->stop_limits = config->velocity_limits;
+    config->stop_limits.accel_max[0] = 1.0f;
+    config->stop_limits.accel_max[1] = 1.0f;
+    config->stop_limits.accel_max[2] = 3.0f;
     config->homing.steer_rate_rad_s = 1.0f;
     config->homing.rate_gain_nm_s = 0.1f;
     config->homing.circle_radius_m = 0.03f;
     config->homing.circle_rate_rad_s = 1.5f;
     config->homing.phase_timeout_s = 20.0f;
     monitor_config_default(&config->monitor, act, &config->est);
-    config->fault_hold_s = 0.3f;
+    config->fault_hold_s = 0.2f;
     config->least_floor_force = false;
     return true;
 }
@@ -194,6 +197,7 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         ctl->path_time_carry = 0.0f;
         ctl->path_rate = 1.0f;
         ctl->mode = CTL_MODE_TRAJECTORY;
+        ctl->monitor.on_path = true; /* the following error is checked along a path */
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_VELOCITY:
         for (int a = 0; a < 3; a++) {
@@ -212,6 +216,7 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         for (int a = 0; a < 3; a++) {
             ctl->velocity_target[a] = cmd->velocity[a];
         }
+        ctl->monitor.on_path = false;
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_HOME:
         if (moving) {
@@ -221,6 +226,7 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
         ctl->homing_phase = 0;
         ctl->homing_time_s = 0.0f;
         ctl->homing_time_carry = 0.0f;
+        ctl->monitor.on_path = false;
         return CTL_COMMAND_ACCEPTED;
     case CTL_CMD_CLEAR_FAULT:
         if (ctl->mode != CTL_MODE_IDLE) {
@@ -239,10 +245,10 @@ static enum ctl_command_status apply_command(struct ctl *ctl, const struct ctl_c
  * Returns true when the generator is at its target and still. The target is
  * within the limits: a range-checked command or the zero of a stop.
  */
-static bool velocity_reference(struct ctl *ctl, float dt_s)
+static bool velocity_reference(struct ctl *ctl, const struct trajectory_limits *limits, float dt_s)
 {
-    const bool settled = trajectory_velocity_step(&ctl->velocity, ctl->velocity_target,
-                                                  &ctl->config->velocity_limits, dt_s);
+    const bool settled =
+        trajectory_velocity_step(&ctl->velocity, ctl->velocity_target, limits, dt_s);
     const float *v = ctl->velocity.vel;
     const float *a = ctl->velocity.accel;
     /* The new heading first: the world velocity turned back by half the step is the midpoint's. */
@@ -402,6 +408,26 @@ static void homing_swivel(const struct ctl *ctl, float tau[ACTUATOR_NPOWERED],
     }
 }
 
+/*
+ * The rate at which a path's stop takes kappa down: the reference's velocity
+ * is kappa v(tau), so at d kappa/dt = -a / |v| it slows at a (m/s^2); the
+ * smaller of the rates of the speed and of the turn, each at its limit
+ * (ctl_config.stop_limits). From the last step's reference velocity, kappa
+ * v: a / |v| = a kappa / |kappa v|. A path at rest on both stops at once.
+ */
+static float stop_rate_1_s2(const struct ctl *ctl)
+{
+    const float *v = ctl->ref.vel;
+    const float *a = ctl->config->stop_limits.accel_max;
+    const float speed = fmath_sqrtf(v[0] * v[0] + v[1] * v[1]);
+    const float turn = fmath_absf(v[2]);
+    /* the first limit reached: a_lin / speed against a_ang / turn, without dividing twice */
+    const bool turn_first = a[0] * turn > a[2] * speed; /* then turn > 0 */
+    const float num = turn_first ? a[2] : a[0];
+    const float den = turn_first ? turn : speed;
+    return den > 0.0f ? num * ctl->path_rate / den : 1e9f;
+}
+
 static void update_reference(struct ctl *ctl, float dt_s)
 {
     switch (ctl->mode) {
@@ -412,20 +438,20 @@ static void update_reference(struct ctl *ctl, float dt_s)
         }
         break;
     case CTL_MODE_VELOCITY:
-        (void)velocity_reference(ctl, dt_s);
+        (void)velocity_reference(ctl, &ctl->config->velocity_limits, dt_s);
         break;
     case CTL_MODE_STOPPING:
         if (ctl->stop_from_trajectory) {
             float kappa_dot;
-            ctl->path_rate = trajectory_stop_scale(ctl->path_rate, ctl->config->stop_decel_1_s2,
-                                                   dt_s, &kappa_dot);
+            ctl->path_rate =
+                trajectory_stop_scale(ctl->path_rate, stop_rate_1_s2(ctl), dt_s, &kappa_dot);
             path_reference(ctl, kappa_dot, dt_s);
             if (ctl->path_rate == 0.0f || ctl->path_time_s >= ctl->path.period_s) {
                 set_hold(ctl, ctl->ref_pose);
             }
         } else {
             /* The target is zero: settled is every velocity and acceleration zero. */
-            if (velocity_reference(ctl, dt_s)) {
+            if (velocity_reference(ctl, &ctl->config->stop_limits, dt_s)) {
                 set_hold(ctl, ctl->ref_pose);
             }
         }
@@ -630,8 +656,9 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     }
     estimator_update(&ctl->est, &cfg->est, &cfg->model, inputs->counts, inputs->index_flags,
                      inputs->index_counts, dt_s);
-    const uint32_t found = monitor_estimate(&ctl->monitor, &cfg->monitor, &cfg->est, &ctl->est,
-                                            inputs->flags, inputs->index_flags, dt_s);
+    const uint32_t found =
+        monitor_estimate(&ctl->monitor, &cfg->monitor, &cfg->est, &ctl->est, inputs->flags,
+                         inputs->index_flags, inputs->index_counts, dt_s);
     if (inputs->command.seq != ctl->last_seq) {
         ctl->last_seq = inputs->command.seq;
         ctl->command_status = (uint8_t)apply_command(ctl, &inputs->command);
@@ -683,7 +710,7 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
     /* While the motors run, the encoders and motors must agree with the fit. */
     const uint32_t late =
         monitor_outputs(&ctl->monitor, &cfg->monitor, &ctl->est, ctl->mode != CTL_MODE_IDLE, tau,
-                        outputs_finite(ctl->force, tau, outputs->duty), scale);
+                        outputs_finite(ctl->force, tau, outputs->duty), scale, &ctl->ref);
     react(ctl, late);
     if ((late & MONITOR_FAULTS_IMMEDIATE) != 0u) {
         for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {

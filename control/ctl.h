@@ -131,8 +131,16 @@ struct ctl_config {
     struct actuator_model motor; /**< derived from act */
     struct ctl_gains gains;
     struct trajectory_limits velocity_limits;
-    float stop_decel_1_s2; /**< path-time deceleration of a controlled stop */
-    float fault_hold_s;    /**< after a fault's controlled stop, hold this long, then off */
+    /**
+     * The controlled stop's limits (STOP, and the faults that stop): accel_max
+     * the deceleration, 1 m/s^2 on x and y and 3 rad/s^2 on the heading by
+     * default. A path slows along itself at the first of accel_max[0] on the
+     * speed and accel_max[2] on the turn rate; a velocity setpoint ramps to
+     * zero on each body axis with these limits (jerk_max as the velocity
+     * mode's), docs/control.md.
+     */
+    struct trajectory_limits stop_limits;
+    float fault_hold_s; /**< after a fault's controlled stop, hold this long, then off */
     /**
      * The null-space choice of the four-motor distribution: false (default)
      * minimum norm; true the least sum of squared floor forces, drive torque / r

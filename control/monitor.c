@@ -27,12 +27,12 @@ void monitor_config_default(struct monitor_config *config, const struct actuator
     config->delta_margin_counts = 8.0f;
     config->stuck_rate_rad_s = 0.5f;
     config->stuck_time_s = 0.02f;
-    config->stall_torque_nm[0] = 0.5f * act->drive_torque_max_nm;
-    config->stall_torque_nm[1] = 0.5f * act->steer_torque_max_nm;
+    config->stall_torque_nm[0] = 0.1f * act->drive_torque_max_nm;
+    config->stall_torque_nm[1] = 0.1f * act->steer_torque_max_nm;
     config->stall_torque_nm[2] = config->stall_torque_nm[0];
     config->stall_torque_nm[3] = config->stall_torque_nm[1];
-    config->stall_rate_rad_s = 0.1f;
-    config->stall_time_s = 0.1f;
+    config->stall_rate_rad_s = 0.5f;
+    config->stall_time_s = 0.05f;
     config->residual_max_m_s = 0.05f;
     config->residual_time_s = 0.05f;
     config->index_tolerance_counts = 0.035f / est->rad_per_count[1]; /* 2 degrees */
@@ -41,6 +41,16 @@ void monitor_config_default(struct monitor_config *config, const struct actuator
     config->saturation_scale = 0.5f;
     config->saturation_time_s = 2.0f;
     config->link_timeout_s = 0.1f;
+    config->moving_speed_m_s = 0.01f;
+    config->moving_rate_rad_s = 0.05f;
+    config->drive_index_counts = (int32_t)act->counts_per_motor_rev; /* an index a motor turn */
+    config->drive_index_tolerance = 4;
+    config->following_max_m = 0.02f;
+    config->following_max_rad = 0.05f;
+    config->following_time_s = 0.1f;
+    config->obstacle_speed_m_s = 0.005f;
+    config->obstacle_rate_rad_s = 0.02f;
+    config->obstacle_time_s = 0.05f;
 }
 
 /* Periods in @p time_s, rounded to the nearest, at least one. */
@@ -56,6 +66,8 @@ void monitor_init(struct monitor *m, const struct estimator *est)
         m->last_delta[k] = 0;
         m->stuck_count[k] = est->joint[k].last_count;
         m->stuck_steps[k] = 0u;
+        m->drive_index_count[k] = 0u;
+        m->drive_latch[k] = 0u;
     }
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
         m->stall_steps[k] = 0u;
@@ -63,6 +75,13 @@ void monitor_init(struct monitor *m, const struct estimator *est)
     m->limits.dt_s = 0.0f; /* made by the first step */
     m->residual_steps = 0u;
     m->saturation_steps = 0u;
+    m->frozen_steps = 0u;
+    m->following_steps = 0u;
+    m->obstacle_steps = 0u;
+    m->still_mask = 0u;
+    m->on_path = false;
+    m->drive_index_seen = 0u;
+    m->drive_pulsed = 0u;
     m->link_count = 0u;                 /* not armed */
     m->slot = MONITOR_ROUND_STEPS - 1u; /* the first step takes the first slot */
     m->watch_chain = 0u;
@@ -117,6 +136,8 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
     l->residual_steps = steps_of(config->residual_time_s, dt_s);
     l->saturation_steps = steps_of(config->saturation_time_s, dt_s);
     l->link_steps = steps_of(config->link_timeout_s, dt_s);
+    l->following_steps = steps_of(config->following_time_s, dt_s);
+    l->obstacle_steps = steps_of(config->obstacle_time_s, dt_s);
 }
 
 /*
@@ -188,9 +209,44 @@ static uint32_t index_watch(struct monitor_index *x, const struct monitor_config
     return faults;
 }
 
+/*
+ * The count check of drive joint @p k, once a round in its slot: the
+ * counter latched at its index pulses (one a motor turn) moves by whole
+ * turns of n counts between two pulses, forward or back, so the difference
+ * of the latest latch from the one the last check saw is a multiple of n;
+ * off by more than the tolerance, counts were lost (or gained). Each check
+ * compares at most a round's pulses (a drive turns its motor less than a
+ * turn in a round), so a loss of 1 % in 100 turns cannot wrap back to 0.
+ */
+static uint32_t drive_count_check(struct monitor *m, const struct monitor_config *config,
+                                  unsigned k)
+{
+    const uint8_t bit = (uint8_t)(1u << k);
+    if ((m->drive_pulsed & bit) == 0u) {
+        return 0u;
+    }
+    m->drive_pulsed &= (uint8_t)~bit;
+    const uint16_t latch = m->drive_latch[k];
+    uint32_t faults = 0u;
+    if ((m->drive_index_seen & bit) != 0u) {
+        /* The wrap-safe difference of two 16-bit latches, then its distance from a whole turn. */
+        const int32_t n = config->drive_index_counts;
+        int32_t r = (int16_t)(uint16_t)(latch - m->drive_index_count[k]) % n;
+        r = r < 0 ? -r : r;
+        const int32_t off = 2 * r < n ? r : n - r;
+        if (off > config->drive_index_tolerance) {
+            faults |= MONITOR_FAULT_COUNT;
+        }
+    }
+    m->drive_index_count[k] = latch;
+    m->drive_index_seen |= bit;
+    return faults;
+}
+
 uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config,
                           const struct estimator_config *est_config, const struct estimator *est,
-                          uint8_t flags, uint8_t index_flags, float dt_s)
+                          uint8_t flags, uint8_t index_flags,
+                          const uint16_t index_counts[ACTUATOR_NJOINT], float dt_s)
 {
     struct monitor_limits *l = &m->limits;
     if (dt_s != l->dt_s) {
@@ -235,13 +291,24 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config
             faults |= MONITOR_FAULT_LINK;
         }
     }
-    /* Bits 1, 3, 5: the steering joints' index pulses (rare: one a turn). */
+    /* The index pulses: the steering's (bits 1, 3, 5) are rare, one a turn; the drives'
+     * (bits 0, 2, 4) come once a motor turn. */
     if ((index_flags & 0x2au) != 0u) {
         for (unsigned i = 0; i < 3; i++) {
             if ((index_flags & (1u << (2u * i + 1u))) != 0u) {
                 faults |= index_pulse(m, config, est_config, est, i);
             }
         }
+    }
+    /* A drive's pulse is latched here and checked in its slot (drive_count_check()). */
+    const unsigned drives = index_flags & 0x15u;
+    if (drives != 0u) {
+        for (unsigned k = 0; k < ACTUATOR_NJOINT; k += 2u) {
+            if ((drives & (1u << k)) != 0u) {
+                m->drive_latch[k] = index_counts[k];
+            }
+        }
+        m->drive_pulsed |= (uint8_t)drives;
     }
     /* The index sides, one chain a step in turn (struct monitor's watch_chain). */
     const unsigned watched = m->watch_chain;
@@ -283,9 +350,10 @@ static uint32_t stuck_check(struct monitor *m, const struct monitor_config *conf
 {
     const uint16_t count = est->joint[k].last_count;
     const float fit_rad_s = est->chain_rates[k >> 1][1u + (k & 1u)];
-    const bool frozen =
-        armed && count == m->stuck_count[k] && fmath_absf(fit_rad_s) > config->stuck_rate_rad_s;
+    const bool still = count == m->stuck_count[k];
+    const bool frozen = armed && still && fmath_absf(fit_rad_s) > config->stuck_rate_rad_s;
     m->stuck_count[k] = count;
+    m->still_mask = (uint8_t)((m->still_mask & ~(1u << k)) | ((unsigned)still << k));
     return persists(&m->stuck_steps[k], frozen, m->limits.stuck_steps) ? MONITOR_FAULT_STUCK : 0u;
 }
 
@@ -299,10 +367,69 @@ static uint32_t stall_check(struct monitor *m, const struct monitor_config *conf
     return persists(&m->stall_steps[k], stalled, m->limits.stall_steps) ? MONITOR_FAULT_STALL : 0u;
 }
 
+/* The reference moves: faster than the monitor's moving_speed_m_s or moving_rate_rad_s. */
+static bool ref_moving(const struct monitor_config *config, const struct trajectory_point *ref)
+{
+    const float *v = ref->vel;
+    const float vmin = config->moving_speed_m_s;
+    return v[0] * v[0] + v[1] * v[1] > vmin * vmin || fmath_absf(v[2]) > config->moving_rate_rad_s;
+}
+
+/*
+ * Every counter still at its last stuck check (each a round after the one
+ * before) while the motors run and the reference moves: the encoders (their
+ * shared supply) are lost, since a platform that moves turns some joint.
+ * Once a round, after the last joint's stuck check.
+ */
+static uint32_t frozen_check(struct monitor *m, const struct monitor_config *config, bool armed,
+                             const struct trajectory_point *ref)
+{
+    const bool frozen = armed && m->still_mask == 0x3fu && ref_moving(config, ref);
+    return persists(&m->frozen_steps, frozen, m->limits.stuck_steps) ? MONITOR_FAULT_FROZEN : 0u;
+}
+
+/*
+ * The following error, once a round: the pose off the reference, world
+ * frame. Both headings are in [-pi, pi), so their difference d is within
+ * 2 pi, and the wrapped error is over the limit e where e < |d| < 2 pi - e.
+ */
+static uint32_t following_check(struct monitor *m, const struct monitor_config *config,
+                                const struct estimator *est, bool armed,
+                                const struct trajectory_point *ref)
+{
+    const float ex = ref->pose[0] - est->pose[0];
+    const float ey = ref->pose[1] - est->pose[1];
+    const float emax = config->following_max_m;
+    const float dh = fmath_absf(ref->pose[2] - est->pose[2]);
+    const float hmax = config->following_max_rad;
+    const bool off =
+        armed && (ex * ex + ey * ey > emax * emax || (dh > hmax && dh < FMATH_TWO_PI - hmax));
+    return persists(&m->following_steps, off, m->limits.following_steps) ? MONITOR_FAULT_FOLLOWING
+                                                                         : 0u;
+}
+
+/*
+ * Effort without motion, once a round: the motors drive and the reference
+ * moves, but the platform stands (an obstacle, or a person holding it).
+ * A start lags the reference by far less than the persistence time.
+ */
+static uint32_t obstacle_check(struct monitor *m, const struct monitor_config *config,
+                               const struct estimator *est, bool armed,
+                               const struct trajectory_point *ref)
+{
+    const float *nu = est->nu;
+    const float smax = config->obstacle_speed_m_s;
+    const bool held = armed && ref_moving(config, ref) &&
+                      nu[0] * nu[0] + nu[1] * nu[1] < smax * smax &&
+                      fmath_absf(nu[2]) < config->obstacle_rate_rad_s;
+    return persists(&m->obstacle_steps, held, m->limits.obstacle_steps) ? MONITOR_FAULT_OBSTACLE
+                                                                        : 0u;
+}
+
 uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
                          const struct estimator *est, bool motors_on,
                          const float torque_nm[ACTUATOR_NPOWERED], bool outputs_finite,
-                         float limit_scale)
+                         float limit_scale, const struct trajectory_point *ref)
 {
     uint32_t faults = 0u;
     if (!outputs_finite) {
@@ -313,12 +440,31 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
     if (slot < MONITOR_SLOT_STALL) {
         faults |= stuck_check(m, config, est, armed, slot);
     } else {
+        if (slot - MONITOR_SLOT_COUNT < 3u) {
+            faults |= drive_count_check(m, config, 2u * (slot - MONITOR_SLOT_COUNT));
+        }
         faults |= stall_check(m, config, est, armed, torque_nm, slot - MONITOR_SLOT_STALL);
     }
-    if (slot == MONITOR_SLOT_SATURATION &&
-        persists(&m->saturation_steps, limit_scale < config->saturation_scale,
-                 m->limits.saturation_steps)) {
-        faults |= MONITOR_FAULT_SATURATION;
+    switch (slot) {
+    case MONITOR_SLOT_SATURATION:
+        if (persists(&m->saturation_steps, limit_scale < config->saturation_scale,
+                     m->limits.saturation_steps)) {
+            faults |= MONITOR_FAULT_SATURATION;
+        }
+        break;
+    case MONITOR_SLOT_FOLLOWING:
+        /* Along a path only: not in the velocity mode, whose starts swivel the casters
+         * (docs/safety.md). Homing's swivel has a steering not yet homed: not armed. */
+        faults |= following_check(m, config, est, armed && m->on_path, ref);
+        break;
+    case MONITOR_SLOT_OBSTACLE:
+        faults |= obstacle_check(m, config, est, armed, ref);
+        break;
+    case MONITOR_SLOT_FROZEN:
+        faults |= frozen_check(m, config, armed, ref);
+        break;
+    default:
+        break;
     }
     return faults;
 }

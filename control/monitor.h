@@ -12,6 +12,7 @@
 
 #include "actuator.h"
 #include "estimator.h"
+#include "trajectory.h"
 
 /* Fault bits, as in ctl_outputs.faults (ctl.h adds the controller's own). */
 #define MONITOR_FAULT_GLITCH     (1u << 2)  /**< an encoder jumped: impossible speed or reversal */
@@ -23,14 +24,19 @@
 #define MONITOR_FAULT_LINK       (1u << 8)  /**< no command or heartbeat within the timeout */
 #define MONITOR_FAULT_ESTOP      (1u << 9)  /**< the e-stop input */
 #define MONITOR_FAULT_STALL      (1u << 10) /**< a motor driven hard but not turning */
+#define MONITOR_FAULT_FROZEN     (1u << 11) /**< every counter still while the reference moves */
+#define MONITOR_FAULT_COUNT      (1u << 12) /**< a drive's counts between index pulses are off */
+#define MONITOR_FAULT_FOLLOWING  (1u << 13) /**< the pose too far from the reference too long */
+#define MONITOR_FAULT_OBSTACLE   (1u << 14) /**< the platform stands while the reference moves */
 
 /** Faults after which the estimate cannot be trusted, or the motors must not run: off now. */
 #define MONITOR_FAULTS_IMMEDIATE                                                                   \
     (MONITOR_FAULT_GLITCH | MONITOR_FAULT_STUCK | MONITOR_FAULT_NAN | MONITOR_FAULT_ESTOP |        \
-     MONITOR_FAULT_STALL)
+     MONITOR_FAULT_STALL | MONITOR_FAULT_FROZEN | MONITOR_FAULT_OBSTACLE)
 /** Faults with a trustworthy estimate: a controlled stop along the path, then off. */
 #define MONITOR_FAULTS_STOP                                                                        \
-    (MONITOR_FAULT_INDEX | MONITOR_FAULT_RESIDUAL | MONITOR_FAULT_SATURATION | MONITOR_FAULT_LINK)
+    (MONITOR_FAULT_INDEX | MONITOR_FAULT_RESIDUAL | MONITOR_FAULT_SATURATION |                     \
+     MONITOR_FAULT_LINK | MONITOR_FAULT_COUNT | MONITOR_FAULT_FOLLOWING)
 
 /* ctl_inputs.flags */
 #define MONITOR_INPUT_HEARTBEAT 0x01u /**< a command or heartbeat arrived since the last step */
@@ -59,6 +65,19 @@ struct monitor_config {
     float saturation_scale;       /**< limit_scale below this ... */
     float saturation_time_s;      /**< ... for this long */
     float link_timeout_s;         /**< after the first heartbeat */
+    /** the reference moves faster than these: then every counter still for stuck_time_s is
+     * frozen encoders, and the platform standing for obstacle_time_s an obstacle */
+    float moving_speed_m_s;
+    float moving_rate_rad_s;
+    int32_t drive_index_counts;    /**< counts from one drive index pulse to the next */
+    int32_t drive_index_tolerance; /**< counts off that are a count loss */
+    float following_max_m;         /**< position error (world, norm) above this ... */
+    float following_max_rad;       /**< ... or heading error above this ... */
+    float following_time_s;        /**< ... for this long */
+    /** with the platform slower than these: held (an obstacle) */
+    float obstacle_speed_m_s;
+    float obstacle_rate_rad_s;
+    float obstacle_time_s; /**< ... for this long */
 };
 
 /** The limits in the units a step works in, made when the period changes. */
@@ -74,6 +93,8 @@ struct monitor_limits {
     uint32_t residual_steps;
     uint32_t saturation_steps;
     uint32_t link_steps;
+    uint32_t following_steps;
+    uint32_t obstacle_steps;
 };
 
 /*
@@ -102,6 +123,9 @@ struct monitor_index {
  *   slot   0 .. 5             6 .. 9                      0           1
  *          stuck, joint 0..5  stall, powered joint 0..3   saturation  residual
  *
+ *   slot   2 .. 4             7                 8           9
+ *          count, drive 1..3  following error   obstacle    frozen (all six still)
+ *
  * Ten steps: the default times at 1 kHz (20 ms, 50 ms, 100 ms, 2 s) are
  * whole rounds, and each fault comes within a round of its time.
  */
@@ -109,6 +133,10 @@ struct monitor_index {
 #define MONITOR_SLOT_STALL      6u /**< 6..9: the stall checks of the powered joints 0..3 */
 #define MONITOR_SLOT_SATURATION 0u
 #define MONITOR_SLOT_RESIDUAL   1u
+#define MONITOR_SLOT_COUNT      6u /**< 2..4: the count checks of drives 1..3 */
+#define MONITOR_SLOT_FOLLOWING  5u
+#define MONITOR_SLOT_OBSTACLE   2u
+#define MONITOR_SLOT_FROZEN     9u /**< after the round's stuck checks (slots 0..5) */
 _Static_assert(MONITOR_SLOT_STALL == ACTUATOR_NJOINT &&
                    MONITOR_ROUND_STEPS == ACTUATOR_NJOINT + ACTUATOR_NPOWERED,
                "a stuck slot per joint, then a stall slot per powered joint");
@@ -125,6 +153,21 @@ struct monitor {
     uint32_t stall_steps[ACTUATOR_NPOWERED];
     uint32_t residual_steps;
     uint32_t saturation_steps;
+    uint32_t frozen_steps;
+    uint32_t following_steps;
+    uint32_t obstacle_steps;
+    uint8_t still_mask; /**< bit k: joint k's counter still at its last stuck check */
+    /** the controller follows a path, its stop or the hold after it (ctl.c sets it with
+     * each motion command): the following error is checked there only */
+    bool on_path;
+    /** each drive's counter at its index pulse as the last count check saw it; bit k of
+     * drive_index_seen: drive joint k had one since the start */
+    uint16_t drive_index_count[ACTUATOR_NJOINT];
+    uint8_t drive_index_seen;
+    /** each drive's counter latched at its latest index pulse, and bit k of drive_pulsed:
+     * joint k had one since its last count check */
+    uint16_t drive_latch[ACTUATOR_NJOINT];
+    uint8_t drive_pulsed;
     /** the link timer, counted every step: 0 before the first heartbeat (not armed),
      * then 1 + the periods since the last one, up to 1 + limits.link_steps */
     uint32_t link_count;
@@ -163,12 +206,14 @@ void monitor_init(struct monitor *m, const struct estimator *est);
  *                    counts per turn and index angles)
  * @param flags       MONITOR_INPUT_* of this step
  * @param index_flags bit k: joint k's index fired (as given to the estimator)
+ * @param index_counts the counter latched at each index that fired
  * @param dt_s        control period, 1e-4..2e-3 s
  * @return MONITOR_FAULT_* found. Context: the control step.
  */
 uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config,
                           const struct estimator_config *est_config, const struct estimator *est,
-                          uint8_t flags, uint8_t index_flags, float dt_s);
+                          uint8_t flags, uint8_t index_flags,
+                          const uint16_t index_counts[ACTUATOR_NJOINT], float dt_s);
 
 /**
  * The step's outputs: non-finite values, and in their slots of the round
@@ -183,6 +228,8 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config
  * @param outputs_finite  every value the step computed (operational force,
  *                        torques, duties) is finite
  * @param limit_scale     the drive's scale, 1 = unlimited
+ * @param ref             this step's reference (its pose against the estimate:
+ *                        the following error; its velocity: frozen encoders)
  * The period and the slot are those of this step's monitor_estimate(), and
  * @p est the estimator it was given, unchanged since.
  * @return MONITOR_FAULT_* found. Context: the control step.
@@ -190,6 +237,6 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config
 uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
                          const struct estimator *est, bool motors_on,
                          const float torque_nm[ACTUATOR_NPOWERED], bool outputs_finite,
-                         float limit_scale);
+                         float limit_scale, const struct trajectory_point *ref);
 
 #endif /* OMNICASTER_MONITOR_H */

@@ -710,6 +710,11 @@ static void reference_heading_stays_wrapped_as_the_estimators(void **state)
     static struct ctl_config cfg;
     struct ctl ctl;
     make_default_ctl(&ctl, &cfg);
+    /* No plant: the counters stand while the reference turns and the motors push, which
+     * the frozen-encoder, obstacle and stall checks would stop; this test is about the
+     * reference alone. */
+    cfg.monitor.moving_rate_rad_s = 1e9f;
+    cfg.monitor.stall_rate_rad_s = 0.0f;
     struct ctl_outputs out;
     struct ctl_command cmd = {0};
     /* A velocity setpoint turning at 2 rad/s from just below pi: across pi. */
@@ -739,6 +744,12 @@ static void reference_heading_stays_wrapped_as_the_estimators(void **state)
         cfg.gains.kp_1_s2[a] = 0.0f;
         cfg.gains.kv_1_s[a] = 0.0f;
     }
+    /* The robot stands while the path goes round: the frozen-encoder, obstacle and
+     * following-error checks are for a robot that should move, not for this one. */
+    cfg.monitor.moving_speed_m_s = 1e9f;
+    cfg.monitor.moving_rate_rad_s = 1e9f;
+    cfg.monitor.following_max_m = 1e3f;
+    cfg.monitor.following_max_rad = 4.0f; /* above pi: no heading is off */
     ctl.est.pose[2] = 0.5f;
     cmd.seq = 2;
     cmd.kind = CTL_CMD_TRAJECTORY;

@@ -21,6 +21,8 @@ struct fixture {
     struct monitor m;
     struct estimator est;
     uint16_t counts[6];
+    uint16_t index_counts[6];    /**< the latches given with the index flags */
+    struct trajectory_point ref; /**< the reference monitor_outputs() is given (at rest) */
 };
 
 static void make(struct fixture *f)
@@ -39,7 +41,7 @@ static void make(struct fixture *f)
     }
     monitor_init(&f->m, &f->est);
     /* The 1 ms limits, as a step's monitor_estimate() makes them before monitor_outputs(). */
-    (void)monitor_estimate(&f->m, &f->cfg, &f->est_cfg, &f->est, 0, 0, 1e-3f);
+    (void)monitor_estimate(&f->m, &f->cfg, &f->est_cfg, &f->est, 0, 0, f->index_counts, 1e-3f);
 }
 
 /* The estimator's count differences of this step (estimator_update()), from f->counts. */
@@ -69,7 +71,8 @@ static bool within_a_round(int detect, int time_steps)
 static uint32_t estimate(struct fixture *f, uint8_t flags, uint8_t index_flags)
 {
     take_counts(f);
-    return monitor_estimate(&f->m, &f->cfg, &f->est_cfg, &f->est, flags, index_flags, 1e-3f);
+    return monitor_estimate(&f->m, &f->cfg, &f->est_cfg, &f->est, flags, index_flags,
+                            f->index_counts, 1e-3f);
 }
 
 /* One 1 ms step with every joint moving @p per_step counts. */
@@ -128,8 +131,8 @@ static void a_jump_is_a_difference_above_the_limit_of_its_period(void **state)
                 memset(f.est.delta_counts, 0, sizeof(f.est.delta_counts));
                 memset(f.m.last_delta, 0, sizeof(f.m.last_delta));
                 f.est.delta_counts[k] = d;
-                const uint32_t faults =
-                    monitor_estimate(&f.m, &f.cfg, &f.est_cfg, &f.est, 0, 0, dt_s[r]);
+                const uint32_t faults = monitor_estimate(&f.m, &f.cfg, &f.est_cfg, &f.est, 0, 0,
+                                                         f.index_counts, dt_s[r]);
                 assert_int_equal((faults & MONITOR_FAULT_GLITCH) != 0u, d > jump || d < -jump);
             }
         }
@@ -188,7 +191,7 @@ static void the_times_are_whole_periods_at_every_rate(void **state)
     const uint32_t stuck[3] = {200u, 40u, 10u};            /* 20 ms */
     const uint32_t saturation[3] = {20000u, 4000u, 1000u}; /* 2 s */
     for (int r = 0; r < 3; r++) {
-        (void)monitor_estimate(&f.m, &f.cfg, &f.est_cfg, &f.est, 0, 0, dt_s[r]);
+        (void)monitor_estimate(&f.m, &f.cfg, &f.est_cfg, &f.est, 0, 0, f.index_counts, dt_s[r]);
         assert_int_equal(f.m.limits.stuck_steps, stuck[r]);
         assert_int_equal(f.m.limits.saturation_steps, saturation[r]);
     }
@@ -242,7 +245,7 @@ static uint32_t outputs(struct fixture *f, const float fit[6], const float tau[4
             assert_memory_equal(&f->est.chain_rates[i][1], &fit[2 * i], 2 * sizeof(float));
         }
     }
-    return monitor_outputs(&f->m, &f->cfg, &f->est, fit != NULL, tau, finite, 1.0f);
+    return monitor_outputs(&f->m, &f->cfg, &f->est, fit != NULL, tau, finite, 1.0f, &f->ref);
 }
 
 static void a_still_counter_the_fit_says_turns_is_stuck_after_its_time(void **state)
@@ -294,7 +297,8 @@ static void hard_torque_without_motion_is_a_stall(void **state)
             detect = i;
         }
     }
-    assert_true(within_a_round(detect, 100)); /* stall_time_s = 100 ms */
+    const int stall_steps = (int)(f.cfg.stall_time_s * 1e3f + 0.5f);
+    assert_true(within_a_round(detect, stall_steps));
     /* The same torque with the joint turning: no stall. */
     make(&f);
     f.est.joint_rate_rad_s[0] = 2.0f;
@@ -356,11 +360,13 @@ static void a_stuck_or_stall_timer_starts_again_after_its_condition_breaks(void 
         }
     }
     assert_true(within_a_round(detect, 20));
-    /* A stall: 50 steps at the level, a round below it, then 100 to the fault. */
+    /* A stall: half its time at the level, a round below it, then its whole time to the
+     * fault. */
     make(&f);
+    const int stall_steps = (int)(f.cfg.stall_time_s * 1e3f + 0.5f);
     const float still[6] = {0, 0, 0, 0, 0, 0};
     float hard[4] = {0, 0, 0, f.cfg.stall_torque_nm[3]}; /* at the level: counts */
-    for (int i = 0; i < 50; i++) {
+    for (int i = 0; i < stall_steps / 2; i++) {
         (void)estimate(&f, 0, 0);
         assert_int_equal(outputs(&f, still, hard, true), 0);
     }
@@ -376,7 +382,7 @@ static void a_stuck_or_stall_timer_starts_again_after_its_condition_breaks(void 
             detect = i;
         }
     }
-    assert_true(within_a_round(detect, 100));
+    assert_true(within_a_round(detect, stall_steps));
 }
 
 static void a_still_counter_at_the_stuck_rate_or_a_nan_torque_is_no_fault(void **state)
@@ -777,6 +783,182 @@ static void the_homed_flags_and_all_homed_follow_the_estimator_at_each_pulse(voi
     }
 }
 
+/* One 1 ms step of both halves with the motors on, all steering homed, no torque. */
+static uint32_t step_both(struct fixture *f, uint8_t index_flags)
+{
+    const float fit[6] = {0, 0, 0, 0, 0, 0};
+    const float tau[4] = {0, 0, 0, 0};
+    set_fit(f, fit);
+    const uint32_t early = estimate(f, 0, index_flags);
+    f->m.on_path = true; /* as ctl.c sets it for a path */
+    return early | outputs(f, fit, tau, true);
+}
+
+static void every_counter_still_while_the_reference_moves_is_frozen(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    f.ref.vel[1] = 0.1f; /* the reference moves at 0.1 m/s */
+    int detect = -1;
+    for (int i = 1; i <= 200 && detect < 0; i++) {
+        if ((step_both(&f, 0) & MONITOR_FAULT_FROZEN) != 0u) {
+            detect = i;
+        }
+    }
+    /* stuck_time_s, and up to a round more: the six checks of a round see the stillness */
+    const int frozen_steps = (int)(f.cfg.stuck_time_s * 1e3f + 0.5f);
+    assert_true(detect > frozen_steps - (int)MONITOR_ROUND_STEPS &&
+                detect <= frozen_steps + 2 * (int)MONITOR_ROUND_STEPS);
+    /* One counter moving a count a round: no fault. */
+    make(&f);
+    f.ref.vel[1] = 0.1f;
+    for (int i = 1; i <= 200; i++) {
+        if (i % (int)MONITOR_ROUND_STEPS == 0) {
+            f.counts[4]++;
+        }
+        assert_int_equal(step_both(&f, 0) & MONITOR_FAULT_FROZEN, 0);
+    }
+    /* Every counter still with the reference slower than the limit: at rest, no fault. */
+    make(&f);
+    f.ref.vel[0] = 0.5f * f.cfg.moving_speed_m_s;
+    f.ref.vel[2] = 0.5f * f.cfg.moving_rate_rad_s;
+    for (int i = 1; i <= 200; i++) {
+        assert_int_equal(step_both(&f, 0), 0);
+    }
+}
+
+/* A pulse of drive joint @p k latching @p latch, then a round: the faults of the round. */
+static uint32_t drive_pulse_round(struct fixture *f, unsigned k, uint16_t latch)
+{
+    f->index_counts[k] = latch;
+    uint32_t faults = step_both(f, (uint8_t)(1u << k));
+    for (unsigned i = 1; i < MONITOR_ROUND_STEPS; i++) {
+        faults |= step_both(f, 0);
+    }
+    return faults;
+}
+
+static void a_drive_index_off_a_whole_turn_of_counts_is_a_count_loss(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    const int32_t n = f.cfg.drive_index_counts;
+    const int32_t tol = f.cfg.drive_index_tolerance;
+    assert_int_equal(n, (int32_t)f.act.counts_per_motor_rev);
+    /* Drive 2 (joint 2): a turn forward, a turn back, the same index again, two and three
+     * turns in a round, at the tolerance: no fault; the latch wraps at 65536. */
+    const int32_t fine[] = {n, -n, 0, 2 * n, -3 * n, n + tol, -n - tol, n - tol, tol, -tol};
+    uint16_t latch = 65000u;
+    assert_int_equal(drive_pulse_round(&f, 2, latch), 0); /* the first: nothing to compare */
+    for (size_t i = 0; i < sizeof(fine) / sizeof(fine[0]); i++) {
+        latch = (uint16_t)(latch + (uint16_t)fine[i]);
+        assert_int_equal(drive_pulse_round(&f, 2, latch), 0);
+    }
+    /* A turn one count more than the tolerance short. */
+    latch = (uint16_t)(latch + (uint16_t)(n - tol - 1));
+    assert_int_equal(drive_pulse_round(&f, 2, latch), MONITOR_FAULT_COUNT);
+    /* Drive 1 (joint 0) and drive 3 (joint 4), 1 % short: 41 counts of 4096, and a pulse
+     * that came between two checks is compared at the next. */
+    for (unsigned k = 0; k < 6; k += 4) {
+        make(&f);
+        assert_int_equal(drive_pulse_round(&f, k, 100u), 0);
+        assert_int_equal(drive_pulse_round(&f, k, (uint16_t)(100 + n)), 0);
+        f.index_counts[k] = (uint16_t)(100 + 2 * n);
+        assert_int_equal(step_both(&f, (uint8_t)(1u << k)) & MONITOR_FAULT_COUNT, 0);
+        assert_int_equal(drive_pulse_round(&f, k, (uint16_t)(100 + 3 * n - 41)),
+                         MONITOR_FAULT_COUNT);
+    }
+}
+
+static void the_pose_off_the_reference_for_its_time_is_a_following_error(void **state)
+{
+    (void)state;
+    struct fixture f;
+    const int following_steps = (int)(0.1f * 1e3f + 0.5f);
+    /* Position (norm of x and y) just over, heading just over (either side of pi). */
+    const float off[][3] = {{0.015f, 0.0141f, 0.0f},
+                            {0.0f, 0.0f, 0.051f},
+                            {0.0f, 0.0f, -0.051f},
+                            {0.0f, 0.0f, 6.2f}}; /* -pi+... against pi-...: 0.083 rad */
+    for (size_t c = 0; c < sizeof(off) / sizeof(off[0]); c++) {
+        make(&f);
+        assert_float_equal(f.cfg.following_time_s, 0.1f, 0.0f);
+        f.ref.pose[0] = off[c][0];
+        f.ref.pose[1] = off[c][1];
+        f.ref.pose[2] = c == 3 ? 3.1f : off[c][2];
+        f.est.pose[2] = c == 3 ? -3.1f : 0.0f;
+        int detect = -1;
+        for (int i = 1; i <= 300 && detect < 0; i++) {
+            if ((step_both(&f, 0) & MONITOR_FAULT_FOLLOWING) != 0u) {
+                detect = i;
+            }
+        }
+        assert_true(within_a_round(detect, following_steps));
+    }
+    /* Just within: 0.02 m as 0.012, 0.016; 0.049 rad; across pi 0.049 rad. */
+    const float within[][4] = {
+        {0.012f, 0.0159f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.049f, 0.0f}, {0.0f, 0.0f, 3.1166f, -3.1416f}};
+    for (size_t c = 0; c < sizeof(within) / sizeof(within[0]); c++) {
+        make(&f);
+        f.ref.pose[0] = within[c][0];
+        f.ref.pose[1] = within[c][1];
+        f.ref.pose[2] = within[c][2];
+        f.est.pose[2] = within[c][3];
+        for (int i = 1; i <= 300; i++) {
+            assert_int_equal(step_both(&f, 0), 0);
+        }
+    }
+    /* Off, but not on a path (the velocity mode), or a steering not homed: no fault. */
+    make(&f);
+    f.ref.pose[0] = 0.1f;
+    const float fit[6] = {0, 0, 0, 0, 0, 0};
+    const float tau[4] = {0, 0, 0, 0};
+    for (int i = 1; i <= 300; i++) {
+        (void)estimate(&f, 0, 0);
+        assert_int_equal(outputs(&f, fit, tau, true), 0);
+    }
+    make(&f);
+    f.ref.pose[0] = 0.1f;
+    f.est.steer_homed[1] = false;
+    f.m.index[1].homed = false;
+    f.m.all_homed = false;
+    for (int i = 1; i <= 300; i++) {
+        assert_int_equal(step_both(&f, 0), 0);
+    }
+}
+
+static void the_platform_standing_while_the_reference_moves_is_an_obstacle(void **state)
+{
+    (void)state;
+    struct fixture f;
+    make(&f);
+    f.ref.vel[0] = 0.1f;
+    f.est.nu[0] = 0.9f * f.cfg.obstacle_speed_m_s;
+    int detect = -1;
+    for (int i = 1; i <= 300 && detect < 0; i++) {
+        f.counts[0]++; /* the counters move a little (a spring): not frozen */
+        if ((step_both(&f, 0) & MONITOR_FAULT_OBSTACLE) != 0u) {
+            detect = i;
+        }
+    }
+    assert_true(within_a_round(detect, (int)(f.cfg.obstacle_time_s * 1e3f + 0.5f)));
+    /* Moving with it, or a reference at rest: no fault. */
+    make(&f);
+    f.ref.vel[0] = 0.1f;
+    f.est.nu[0] = 1.1f * f.cfg.obstacle_speed_m_s;
+    for (int i = 1; i <= 300; i++) {
+        f.counts[0]++;
+        assert_int_equal(step_both(&f, 0), 0);
+    }
+    make(&f);
+    for (int i = 1; i <= 300; i++) {
+        f.counts[0]++;
+        assert_int_equal(step_both(&f, 0), 0);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -798,6 +980,10 @@ int main(void)
         cmocka_unit_test(a_fault_stops_the_controller_and_latches_until_cleared),
         cmocka_unit_test(an_index_pulse_is_a_slip_where_the_offset_moved_more_than_the_tolerance),
         cmocka_unit_test(the_homed_flags_and_all_homed_follow_the_estimator_at_each_pulse),
+        cmocka_unit_test(every_counter_still_while_the_reference_moves_is_frozen),
+        cmocka_unit_test(a_drive_index_off_a_whole_turn_of_counts_is_a_count_loss),
+        cmocka_unit_test(the_pose_off_the_reference_for_its_time_is_a_following_error),
+        cmocka_unit_test(the_platform_standing_while_the_reference_moves_is_an_obstacle),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

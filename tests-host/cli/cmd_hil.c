@@ -104,8 +104,8 @@ int cmd_hil(int argc, char **argv)
             }
             if (!hil_emu_parse_inject(v, &board_inject, &board_inject_at_s) &&
                 !sim_parse_inject(v, &opt)) {
-                return usage_error("--inject takes KIND@SECONDS (encoder-glitch, encoder-stuck, "
-                                   "link-loss, estop, motor-stall, nan; with --emulate also "
+                return usage_error("--inject takes KIND@SECONDS (" SIM_INJECT_KINDS
+                                   "; with --emulate also "
                                    "estop-pulse, tick-stall, hse-fail, rx-flood, halt)");
             }
         } else if (strcmp(o, "--emulate") == 0) {

@@ -113,8 +113,8 @@ int cmd_sim(int argc, char **argv)
             opt.encoder_noise_counts = (int)n;
         } else if (strcmp(o, "--inject") == 0) {
             if (!sim_parse_inject(v, &opt)) {
-                cli_error("sim: --inject takes KIND@SECONDS, KIND one of encoder-glitch, "
-                          "encoder-stuck, link-loss, estop, motor-stall, nan: '%.64s'",
+                cli_error("sim: --inject takes KIND@SECONDS, KIND one of " SIM_INJECT_KINDS
+                          ": '%.64s'",
                           v);
                 return CLI_BAD_INPUT;
             }

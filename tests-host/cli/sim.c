@@ -154,6 +154,11 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     const long heartbeat_every = (long)fmax(1.0, floor(0.02 * (double)options->rate_hz + 0.5));
     long inject_k = -1, last_driven_k = -1;
     uint16_t stuck_count = 0;
+    uint16_t frozen_counts[6] = {0, 0, 0, 0, 0, 0};
+    /* count-loss: drive 1's true motion since the injection (counts, unwrapped) and its last
+     * true reading; the counter shows it less one count in every 100 */
+    long loss_travel = 0;
+    uint16_t loss_last = 0;
     uint32_t faults_before = 0u;
     struct rng noise;
     rng_seed(&noise, 20261212u);
@@ -182,6 +187,8 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
             inject_k = k;
             faults_before = result->faults;
             stuck_count = in.counts[0];
+            memcpy(frozen_counts, in.counts, sizeof(frozen_counts));
+            loss_last = sample.counts[0];
         }
         in.flags = k % heartbeat_every == 0 ? MONITOR_INPUT_HEARTBEAT : 0u;
         if (injected) {
@@ -209,6 +216,39 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
             case SIM_INJECT_NAN:
                 in.flags |= first ? MONITOR_INPUT_TEST_NAN : 0u;
                 break;
+            case SIM_INJECT_ENCODERS_FROZEN:
+                /* The counters hold their last value (after the noise) and no index fires. */
+                memcpy(in.counts, frozen_counts, sizeof(in.counts));
+                in.index_flags = 0u;
+                break;
+            case SIM_INJECT_OPEN_LEAD:
+            case SIM_INJECT_OBSTACLE: {
+                /* 2e4 N/m: full thrust (about 100 N) moves the platform 5 mm; near critical
+                 * damping for the default 24 kg */
+                const bool taken = !first || (options->inject == SIM_INJECT_OPEN_LEAD
+                                                  ? simplant_set_open_lead(&plant, 0)
+                                                  : simplant_set_anchor(&plant, 2e4, 1e3));
+                if (!taken) {
+                    snprintf(result->plant_error, sizeof(result->plant_error),
+                             "--inject open-lead and obstacle need the exact plant");
+                    simplant_free(&plant);
+                    return -1;
+                }
+                break;
+            }
+            case SIM_INJECT_COUNT_LOSS: {
+                /* The counter misses one count in every 100 it should have counted, its
+                 * index latch with it (the latch holds the counter's value). */
+                loss_travel += (int16_t)(uint16_t)(sample.counts[0] - loss_last);
+                loss_last = sample.counts[0];
+                in.counts[0] = (uint16_t)(in.counts[0] - (uint16_t)(loss_travel / 100));
+                if ((in.index_flags & 1u) != 0u) {
+                    const long at = loss_travel +
+                                    (int16_t)(uint16_t)(sample.index_counts[0] - sample.counts[0]);
+                    in.index_counts[0] = (uint16_t)(in.index_counts[0] - (uint16_t)(at / 100));
+                }
+                break;
+            }
             case SIM_INJECT_NONE:
                 break;
             }
@@ -358,9 +398,16 @@ static const struct {
     const char *name;
     enum sim_inject kind;
 } inject_names[] = {
-    {"encoder-glitch", SIM_INJECT_ENCODER_GLITCH}, {"encoder-stuck", SIM_INJECT_ENCODER_STUCK},
-    {"link-loss", SIM_INJECT_LINK_LOSS},           {"estop", SIM_INJECT_ESTOP},
-    {"motor-stall", SIM_INJECT_MOTOR_STALL},       {"nan", SIM_INJECT_NAN},
+    {"encoder-glitch", SIM_INJECT_ENCODER_GLITCH},
+    {"encoder-stuck", SIM_INJECT_ENCODER_STUCK},
+    {"link-loss", SIM_INJECT_LINK_LOSS},
+    {"estop", SIM_INJECT_ESTOP},
+    {"motor-stall", SIM_INJECT_MOTOR_STALL},
+    {"nan", SIM_INJECT_NAN},
+    {"encoders-frozen", SIM_INJECT_ENCODERS_FROZEN},
+    {"open-lead", SIM_INJECT_OPEN_LEAD},
+    {"obstacle", SIM_INJECT_OBSTACLE},
+    {"count-loss", SIM_INJECT_COUNT_LOSS},
 };
 
 bool sim_parse_inject(const char *text, struct sim_options *options)
@@ -398,6 +445,10 @@ const char *sim_fault_name(uint32_t faults)
         {MONITOR_FAULT_LINK, "link-loss"},
         {MONITOR_FAULT_ESTOP, "estop"},
         {MONITOR_FAULT_STALL, "motor-stall"},
+        {MONITOR_FAULT_FROZEN, "encoders-frozen"},
+        {MONITOR_FAULT_COUNT, "count-loss"},
+        {MONITOR_FAULT_FOLLOWING, "following-error"},
+        {MONITOR_FAULT_OBSTACLE, "obstacle"},
         {CTL_FAULT_ESTIMATE, "estimate"},
         {CTL_FAULT_HOMING_TIMEOUT, "homing-timeout"},
     };

@@ -17,12 +17,16 @@
 /** Fault injection (--inject KIND@SECONDS). */
 enum sim_inject {
     SIM_INJECT_NONE = 0,
-    SIM_INJECT_ENCODER_GLITCH, /**< drive 1's counter jumps by 20000 counts for one sample */
-    SIM_INJECT_ENCODER_STUCK,  /**< drive 1's counter freezes */
-    SIM_INJECT_LINK_LOSS,      /**< the heartbeats (every 20 ms) stop */
-    SIM_INJECT_ESTOP,          /**< the e-stop input goes active */
-    SIM_INJECT_MOTOR_STALL,    /**< drive 1 jams (a 100 N m brake; exact plant) */
-    SIM_INJECT_NAN,            /**< a NaN in the control step's state */
+    SIM_INJECT_ENCODER_GLITCH,  /**< drive 1's counter jumps by 20000 counts for one sample */
+    SIM_INJECT_ENCODER_STUCK,   /**< drive 1's counter freezes */
+    SIM_INJECT_LINK_LOSS,       /**< the heartbeats (every 20 ms) stop */
+    SIM_INJECT_ESTOP,           /**< the e-stop input goes active */
+    SIM_INJECT_MOTOR_STALL,     /**< drive 1 jams (a 100 N m brake; exact plant) */
+    SIM_INJECT_NAN,             /**< a NaN in the control step's state */
+    SIM_INJECT_ENCODERS_FROZEN, /**< all six counters hold (the encoders' supply lost) */
+    SIM_INJECT_OPEN_LEAD,       /**< drive 1's winding open: no current, no torque (exact plant) */
+    SIM_INJECT_OBSTACLE,        /**< the platform held where it is: a stiff spring-damper (exact) */
+    SIM_INJECT_COUNT_LOSS,      /**< drive 1's counter drops one count in every 100 */
 };
 
 struct sim_options {
@@ -105,6 +109,11 @@ void sim_options_default(struct sim_options *options);
  * check or the plant does not start (then result->plant_error says why).
  */
 int sim_run(const struct sim_options *options, struct sim_result *result);
+
+/** The kinds --inject takes, for the usage texts. */
+#define SIM_INJECT_KINDS                                                                           \
+    "encoder-glitch, encoder-stuck, encoders-frozen, count-loss, link-loss, estop, motor-stall, "  \
+    "open-lead, obstacle, nan"
 
 /** Parse "KIND@SECONDS" (--inject). @return false if it is not one. */
 bool sim_parse_inject(const char *text, struct sim_options *options);

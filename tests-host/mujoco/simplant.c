@@ -105,3 +105,21 @@ bool simplant_set_brake(struct simplant *plant, int joint, double torque_nm)
     plant_set_brake(&plant->exact, joint, torque_nm);
     return true;
 }
+
+bool simplant_set_open_lead(struct simplant *plant, int motor)
+{
+    if (plant->kind == SIMPLANT_MUJOCO) {
+        return false;
+    }
+    plant_set_open_lead(&plant->exact, motor);
+    return true;
+}
+
+bool simplant_set_anchor(struct simplant *plant, double stiffness_n_m, double damping_n_s_m)
+{
+    if (plant->kind == SIMPLANT_MUJOCO) {
+        return false;
+    }
+    plant_set_anchor(&plant->exact, stiffness_n_m, damping_n_s_m);
+    return true;
+}

@@ -69,4 +69,10 @@ bool simplant_set_wheel_friction(struct simplant *plant, int wheel, double frict
 /** Jam joint @p joint with a brake of @p torque_nm (exact plant only; false on MuJoCo). */
 bool simplant_set_brake(struct simplant *plant, int joint, double torque_nm);
 
+/** Cut a lead of powered motor @p motor (plant_set_open_lead(); exact plant only). */
+bool simplant_set_open_lead(struct simplant *plant, int motor);
+
+/** Hold the platform where it is (plant_set_anchor(); exact plant only). */
+bool simplant_set_anchor(struct simplant *plant, double stiffness_n_m, double damping_n_s_m);
+
 #endif /* OMNICASTER_SIMPLANT_H */

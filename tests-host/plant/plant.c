@@ -181,7 +181,9 @@ static int state_rate(const struct plant *plant, const double x[X_N], double dx[
                              plant->brake_nm[joint] * tanh(rate / PLANT_BRAKE_SCALE_RAD_S);
         double tau_m = 0.0;
 
-        if (joint < PLANT_NPOWERED) {
+        if (joint < PLANT_NPOWERED && plant->open_lead[joint] != 0) {
+            dx[X_I + joint] = 0.0; /* open winding: the current stays at zero */
+        } else if (joint < PLANT_NPOWERED) {
             const double i_a = current[joint];
             const double v = plant->voltage_v[joint];
             /* K_e = K_t in SI; the back-EMF sees the motor speed N omega */
@@ -201,6 +203,15 @@ static int state_rate(const struct plant *plant, const double x[X_N], double dx[
     gen_force[ORACLE_Q_X] = cb * plant->wrench_body[0] - sb * plant->wrench_body[1];
     gen_force[ORACLE_Q_Y] = sb * plant->wrench_body[0] + cb * plant->wrench_body[1];
     gen_force[ORACLE_Q_BETA] = plant->wrench_body[2];
+    if (plant->anchor_stiffness_n_m > 0.0) {
+        /* The obstacle's spring-damper towards the anchor pose, world frame. */
+        const double k = plant->anchor_stiffness_n_m;
+        const double c = plant->anchor_damping_n_s_m;
+        for (int a = 0; a < 3; ++a) {
+            gen_force[ORACLE_Q_X + a] -=
+                k * (q[ORACLE_Q_X + a] - plant->anchor_q[a]) + c * dx[X_Q + ORACLE_Q_X + a];
+        }
+    }
     aux[A_P_EXT] = gen_force[ORACLE_Q_X] * dx[X_Q + ORACLE_Q_X] +
                    gen_force[ORACLE_Q_Y] * dx[X_Q + ORACLE_Q_Y] +
                    gen_force[ORACLE_Q_BETA] * dx[X_Q + ORACLE_Q_BETA];
@@ -413,6 +424,23 @@ void plant_set_brake(struct plant *plant, int joint, double torque_nm)
     if (joint >= 0 && joint < PLANT_NJOINT) {
         plant->brake_nm[joint] = torque_nm;
     }
+}
+
+void plant_set_open_lead(struct plant *plant, int motor)
+{
+    if (motor >= 0 && motor < PLANT_NPOWERED) {
+        plant->open_lead[motor] = 1;
+        plant->current_a[motor] = 0.0;
+    }
+}
+
+void plant_set_anchor(struct plant *plant, double stiffness_n_m, double damping_n_s_m)
+{
+    for (int a = 0; a < 3; ++a) {
+        plant->anchor_q[a] = plant->q[ORACLE_Q_X + a];
+    }
+    plant->anchor_stiffness_n_m = stiffness_n_m;
+    plant->anchor_damping_n_s_m = damping_n_s_m;
 }
 
 void plant_set_external_wrench(struct plant *plant, double fx_n, double fy_n, double mz_nm)

@@ -75,10 +75,15 @@ struct plant {
     double q[ORACLE_NQ];        /* (X, Y, beta, phi1..3, theta1..3), m and rad */
     double nu[ORACLE_NU];       /* (vx, vy, w), body frame, m/s and rad/s */
     double current_a[PLANT_NPOWERED];
-    double q_dot[ORACLE_NQ];                 /* S(q) nu at the current state */
-    double voltage_v[PLANT_NPOWERED];        /* terminal voltages of the last step */
-    double wrench_body[3];                   /* external (Fx N, Fy N, Mz N m), body frame */
-    double brake_nm[PLANT_NJOINT];           /* plant_set_brake(); zero unless injected */
+    double q_dot[ORACLE_NQ];          /* S(q) nu at the current state */
+    double voltage_v[PLANT_NPOWERED]; /* terminal voltages of the last step */
+    double wrench_body[3];            /* external (Fx N, Fy N, Mz N m), body frame */
+    double brake_nm[PLANT_NJOINT];    /* plant_set_brake(); zero unless injected */
+    int open_lead[PLANT_NPOWERED];    /* plant_set_open_lead(); 0 unless injected */
+    /* plant_set_anchor(): the platform held at anchor_q (X, Y, beta) by a spring-damper */
+    double anchor_q[3];
+    double anchor_stiffness_n_m; /* 0: not held */
+    double anchor_damping_n_s_m;
     double motor_torque_nm[PLANT_NJOINT];    /* means over the last step */
     double friction_torque_nm[PLANT_NJOINT]; /* means over the last step */
     double index_cell[PLANT_NJOINT];         /* index revolution the joint is in */
@@ -145,6 +150,22 @@ void plant_set_external_wrench(struct plant *plant, double fx_n, double fy_n, do
  * fault injection: 100 N m holds a drive motor at stall below 0.06 rad/s).
  */
 void plant_set_brake(struct plant *plant, int joint, double torque_nm);
+
+/**
+ * Cut a lead of powered motor @p motor (0..3) from now on (fault injection):
+ * its winding is open, so no current flows whatever the duty, and the motor
+ * gives neither torque nor back-EMF braking; the gear's friction stays.
+ */
+void plant_set_open_lead(struct plant *plant, int motor);
+
+/**
+ * Hold the platform where it is now (fault injection: an obstacle, or a
+ * person holding it): from now on a spring of @p stiffness_n_m (N/m on X and
+ * Y; the same times 1 m^2 per rad on the heading, N m/rad) with a damper of
+ * @p damping_n_s_m (N s/m; N m s/rad) pulls C and the heading back to this
+ * pose. Its work counts as the external wrench's.
+ */
+void plant_set_anchor(struct plant *plant, double stiffness_n_m, double damping_n_s_m);
 
 /*
  * Plant time since plant_init, in s.
