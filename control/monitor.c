@@ -28,7 +28,7 @@ void monitor_config_default(struct monitor_config *config, const struct actuator
     config->stuck_rate_rad_s = 0.5f;
     config->stuck_time_s = 0.02f;
     config->stall_torque_nm[0] = 0.1f * act->drive_torque_max_nm;
-    config->stall_torque_nm[1] = 0.1f * act->steer_torque_max_nm;
+    config->stall_torque_nm[1] = 0.5f * act->steer_torque_max_nm;
     config->stall_torque_nm[2] = config->stall_torque_nm[0];
     config->stall_torque_nm[3] = config->stall_torque_nm[1];
     config->stall_rate_rad_s = 0.5f;
@@ -80,6 +80,7 @@ void monitor_init(struct monitor *m, const struct estimator *est)
     m->obstacle_steps = 0u;
     m->still_mask = 0u;
     m->on_path = false;
+    m->held = false;
     m->drive_index_seen = 0u;
     m->drive_pulsed = 0u;
     m->link_count = 0u;                 /* not armed */
@@ -357,13 +358,30 @@ static uint32_t stuck_check(struct monitor *m, const struct monitor_config *conf
     return persists(&m->stuck_steps[k], frozen, m->limits.stuck_steps) ? MONITOR_FAULT_STUCK : 0u;
 }
 
-/* The stall check of motor @p k, once a round: driven hard, barely turning. */
+/*
+ * The stall check of motor @p k, once a round: driven hard, barely turning,
+ * while the platform is not held (a held platform stalls every motor: that
+ * is the obstacle check's, which runs earlier in the round). A drive is
+ * stalled only where the reference's motion turns it (its row of the
+ * inverse Jacobian, g_theta, times the reference's body velocity): a start
+ * across a wheel's plane pushes a drive that does not roll yet.
+ */
 static uint32_t stall_check(struct monitor *m, const struct monitor_config *config,
                             const struct estimator *est, bool armed,
-                            const float torque_nm[ACTUATOR_NPOWERED], unsigned k)
+                            const float torque_nm[ACTUATOR_NPOWERED],
+                            const struct trajectory_point *ref, unsigned k)
 {
-    const bool stalled = armed && fmath_absf(torque_nm[k]) >= config->stall_torque_nm[k] &&
-                         fmath_absf(est->joint_rate_rad_s[k]) < config->stall_rate_rad_s;
+    bool stalled = armed && !m->held && fmath_absf(torque_nm[k]) >= config->stall_torque_nm[k] &&
+                   fmath_absf(est->joint_rate_rad_s[k]) < config->stall_rate_rad_s;
+    if (stalled && (k & 1u) == 0u) {
+        const float *v = ref->vel;
+        const float s = est->sin_heading;
+        const float c = est->cos_heading;
+        const float *g = est->geom.g_theta[k >> 1];
+        const float wheel_rad_s =
+            g[0] * (c * v[0] + s * v[1]) + g[1] * (c * v[1] - s * v[0]) + g[2] * v[2];
+        stalled = fmath_absf(wheel_rad_s) >= 2.0f * config->stall_rate_rad_s;
+    }
     return persists(&m->stall_steps[k], stalled, m->limits.stall_steps) ? MONITOR_FAULT_STALL : 0u;
 }
 
@@ -410,18 +428,23 @@ static uint32_t following_check(struct monitor *m, const struct monitor_config *
 
 /*
  * Effort without motion, once a round: the motors drive and the reference
- * moves, but the platform stands (an obstacle, or a person holding it).
- * A start lags the reference by far less than the persistence time.
+ * moves, but the platform moves at less than a quarter of its speed and
+ * turn rate, plus a margin (obstacle_speed_m_s, obstacle_rate_rad_s): an
+ * obstacle, or a person holding it. A start, a stop or a reversal follows
+ * its reference far closer than that; a jammed wheel leaves the platform
+ * about half its speed (the stall check's).
  */
 static uint32_t obstacle_check(struct monitor *m, const struct monitor_config *config,
                                const struct estimator *est, bool armed,
                                const struct trajectory_point *ref)
 {
     const float *nu = est->nu;
-    const float smax = config->obstacle_speed_m_s;
+    const float *v = ref->vel;
+    const float vmax = 0.25f * fmath_sqrtf(v[0] * v[0] + v[1] * v[1]) + config->obstacle_speed_m_s;
+    const float wmax = 0.25f * fmath_absf(v[2]) + config->obstacle_rate_rad_s;
     const bool held = armed && ref_moving(config, ref) &&
-                      nu[0] * nu[0] + nu[1] * nu[1] < smax * smax &&
-                      fmath_absf(nu[2]) < config->obstacle_rate_rad_s;
+                      nu[0] * nu[0] + nu[1] * nu[1] < vmax * vmax && fmath_absf(nu[2]) < wmax;
+    m->held = held;
     return persists(&m->obstacle_steps, held, m->limits.obstacle_steps) ? MONITOR_FAULT_OBSTACLE
                                                                         : 0u;
 }
@@ -443,7 +466,7 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
         if (slot - MONITOR_SLOT_COUNT < 3u) {
             faults |= drive_count_check(m, config, 2u * (slot - MONITOR_SLOT_COUNT));
         }
-        faults |= stall_check(m, config, est, armed, torque_nm, slot - MONITOR_SLOT_STALL);
+        faults |= stall_check(m, config, est, armed, torque_nm, ref, slot - MONITOR_SLOT_STALL);
     }
     switch (slot) {
     case MONITOR_SLOT_SATURATION:

@@ -160,6 +160,7 @@ struct monitor {
     /** the controller follows a path, its stop or the hold after it (ctl.c sets it with
      * each motion command): the following error is checked there only */
     bool on_path;
+    bool held; /**< the obstacle check's condition at its last run (the stall check waits) */
     /** each drive's counter at its index pulse as the last count check saw it; bit k of
      * drive_index_seen: drive joint k had one since the start */
     uint16_t drive_index_count[ACTUATOR_NJOINT];

@@ -36,6 +36,7 @@ static void make(struct fixture *f)
         f->est.joint[k].last_count = f->counts[k];
     }
     f->est.valid = true;
+    f->est.cos_heading = 1.0f; /* heading 0 */
     for (int i = 0; i < 3; i++) {
         f->est.steer_homed[i] = true;
     }
@@ -290,6 +291,11 @@ static void hard_torque_without_motion_is_a_stall(void **state)
     make(&f);
     const float fit[6] = {0, 0, 0, 0, 0, 0};
     float tau[4] = {0.9f * f.act.drive_torque_max_nm, 0, 0, 0};
+    /* The reference moves along drive 1's wheel: 0.1 m/s on a wheel of 25 mm, 4 rad/s;
+     * the platform at half of it (not held: an obstacle's, below). */
+    f.ref.vel[1] = 0.1f;
+    f.est.nu[1] = 0.05f;
+    f.est.geom.g_theta[0][1] = 40.0f;
     int detect = -1;
     for (int i = 1; i <= 300 && detect < 0; i++) {
         (void)estimate(&f, 0, 0);
@@ -299,12 +305,32 @@ static void hard_torque_without_motion_is_a_stall(void **state)
     }
     const int stall_steps = (int)(f.cfg.stall_time_s * 1e3f + 0.5f);
     assert_true(within_a_round(detect, stall_steps));
+    /* The platform held: the obstacle check's, no stall. */
+    make(&f);
+    f.ref.vel[1] = 0.1f;
+    f.est.geom.g_theta[0][1] = 40.0f;
+    for (int i = 0; i < 300; i++) {
+        (void)estimate(&f, 0, 0);
+        assert_int_equal(outputs(&f, fit, tau, true) & MONITOR_FAULT_STALL, 0);
+    }
+    /* The same torque with the reference across the wheel (it need not roll): no stall. */
+    make(&f);
+    f.ref.vel[0] = 0.1f;
+    f.est.nu[0] = 0.05f;
+    f.est.geom.g_theta[0][1] = 40.0f;
+    for (int i = 0; i < 300; i++) {
+        (void)estimate(&f, 0, 0);
+        assert_int_equal(outputs(&f, fit, tau, true) & MONITOR_FAULT_STALL, 0);
+    }
     /* The same torque with the joint turning: no stall. */
     make(&f);
+    f.ref.vel[1] = 0.1f;
+    f.est.nu[1] = 0.1f;
+    f.est.geom.g_theta[0][1] = 40.0f;
     f.est.joint_rate_rad_s[0] = 2.0f;
     for (int i = 0; i < 300; i++) {
         (void)estimate(&f, 0, 0);
-        assert_int_equal(outputs(&f, fit, tau, true), 0);
+        assert_int_equal(outputs(&f, fit, tau, true) & MONITOR_FAULT_STALL, 0);
     }
 }
 
@@ -934,8 +960,10 @@ static void the_platform_standing_while_the_reference_moves_is_an_obstacle(void 
     (void)state;
     struct fixture f;
     make(&f);
+    /* At 0.1 m/s: held below a quarter of it plus the margin. */
+    const float limit = 0.25f * 0.1f + f.cfg.obstacle_speed_m_s;
     f.ref.vel[0] = 0.1f;
-    f.est.nu[0] = 0.9f * f.cfg.obstacle_speed_m_s;
+    f.est.nu[0] = 0.9f * limit;
     int detect = -1;
     for (int i = 1; i <= 300 && detect < 0; i++) {
         f.counts[0]++; /* the counters move a little (a spring): not frozen */
@@ -944,10 +972,18 @@ static void the_platform_standing_while_the_reference_moves_is_an_obstacle(void 
         }
     }
     assert_true(within_a_round(detect, (int)(f.cfg.obstacle_time_s * 1e3f + 0.5f)));
-    /* Moving with it, or a reference at rest: no fault. */
+    /* Turning faster than the margin, though the reference does not: it moves, no fault. */
     make(&f);
     f.ref.vel[0] = 0.1f;
-    f.est.nu[0] = 1.1f * f.cfg.obstacle_speed_m_s;
+    f.est.nu[2] = 1.1f * f.cfg.obstacle_rate_rad_s;
+    for (int i = 1; i <= 300; i++) {
+        f.counts[0]++;
+        assert_int_equal(step_both(&f, 0), 0);
+    }
+    /* Moving at more than the limit, or a reference at rest: no fault. */
+    make(&f);
+    f.ref.vel[0] = 0.1f;
+    f.est.nu[0] = 1.1f * limit;
     for (int i = 1; i <= 300; i++) {
         f.counts[0]++;
         assert_int_equal(step_both(&f, 0), 0);

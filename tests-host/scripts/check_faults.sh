@@ -13,19 +13,54 @@ scratch
 
 # NAME | sim arguments | expected fault | awk condition on detect (d) and zero_duty (z), ms
 cat >"$tmp/cases" <<'CASES'
-clean_circle|--trajectory circle --encoder-noise 2|none|d == -1 && z == -1
-clean_ellipse|--trajectory ellipse --encoder-noise 2|none|d == -1 && z == -1
 encoder-glitch|--trajectory circle --duration 8 --inject encoder-glitch@5|encoder-glitch|d >= 0 && d <= 2 && z >= 0 && z - d <= 5
 encoder-stuck|--trajectory circle --duration 8 --inject encoder-stuck@5|encoder-stuck|d >= 0 && d <= 50 && z >= 0 && z - d <= 5
-link-loss|--trajectory circle --duration 8 --inject link-loss@5|link-loss|d >= 0 && d <= 101 && z > d
+link-loss|--trajectory circle --duration 8 --inject link-loss@5|link-loss|d >= 0 && d <= 101 && z > d && z <= 1000
 estop|--trajectory circle --duration 8 --inject estop@5|estop|d >= 0 && d <= 1 && z >= 0 && z - d <= 5
-motor-stall|--trajectory circle --duration 8 --inject motor-stall@5|motor-stall|d >= 0 && z >= 0 && z - d <= 5
+motor-stall|--trajectory circle --duration 8 --inject motor-stall@5|motor-stall|d >= 0 && d <= 100 && z >= 0 && z - d <= 5
 nan|--trajectory circle --duration 8 --inject nan@5|nan|d >= 0 && d <= 2 && z >= 0 && z - d <= 5
+encoders-frozen|--trajectory circle --duration 8 --inject encoders-frozen@5|encoders-frozen|d >= 0 && d <= 100 && z >= 0 && z - d <= 5
+obstacle|--trajectory circle --duration 8 --inject obstacle@5|obstacle|d >= 0 && d <= 100 && z >= 0 && z - d <= 5
+count-loss|--trajectory circle --duration 8 --inject count-loss@5|count-loss|d >= 0 && d <= 6800 && z > d && z <= d + 1000
+open-lead|--trajectory circle --duration 8 --inject open-lead@5|following-error|d >= 0 && d <= 1000 && z > d && z <= d + 1000
+link-loss_500|--trajectory circle --duration 7 --rate 500 --inject link-loss@5|link-loss|d >= 0 && d <= 102 && z > d && z <= 1000
+link-loss_10k|--trajectory circle --duration 7 --rate 10000 --inject link-loss@5|link-loss|d >= 0 && d <= 101 && z > d && z <= 1000
+encoders-frozen_500|--trajectory circle --duration 7 --rate 500 --inject encoders-frozen@5|encoders-frozen|d >= 0 && d <= 100 && z - d <= 5
+encoders-frozen_10k|--trajectory circle --duration 7 --rate 10000 --inject encoders-frozen@5|encoders-frozen|d >= 0 && d <= 100 && z - d <= 5
+motor-stall_500|--trajectory circle --duration 7 --rate 500 --inject motor-stall@5|motor-stall|d >= 0 && d <= 100 && z - d <= 5
+motor-stall_10k|--trajectory circle --duration 7 --rate 10000 --inject motor-stall@5|motor-stall|d >= 0 && d <= 100 && z - d <= 5
+obstacle_500|--trajectory circle --duration 7 --rate 500 --inject obstacle@5|obstacle|d >= 0 && d <= 100 && z - d <= 5
+obstacle_10k|--trajectory circle --duration 7 --rate 10000 --inject obstacle@5|obstacle|d >= 0 && d <= 100 && z - d <= 5
+count-loss_500|--trajectory circle --duration 7 --rate 500 --inject count-loss@5|count-loss|d >= 0 && d <= 6800 && z > d
+count-loss_10k|--trajectory circle --duration 7 --rate 10000 --inject count-loss@5|count-loss|d >= 0 && d <= 6800 && z > d
+obstacle_velocity|--velocity 0,0.3,0 --duration 4 --inject obstacle@2|obstacle|d >= 0 && d <= 100 && z - d <= 5
+encoders-frozen_velocity|--velocity 0,0.3,0 --duration 4 --inject encoders-frozen@2|encoders-frozen|d >= 0 && d <= 100 && z - d <= 5
 CASES
 
+# Clean runs raise nothing: circle and ellipse, velocity starts (across the
+# casters' trail too), reversals of the caster, a turn and stops, with +-2
+# counts of noise at 500 Hz, 1 kHz and 10 kHz (laps at 10 kHz cut to 15 s),
+# and the realistic motors.
+for rate in 500 1000 10000; do
+    lap=""
+    [ "$rate" = 10000 ] && lap="--duration 15"
+    for run in "circle:--trajectory circle $lap" "ellipse:--trajectory ellipse $lap" \
+        "v0-0.6:--velocity 0,-0.6,0 --duration 5" "v0.5:--velocity 0.5,0,0 --duration 5" \
+        "vturn:--velocity -0.3,-0.3,1 --duration 5" "vstop:--velocity 0,0.6,0 --stop-at 3 --duration 5" \
+        "pathstop:--trajectory circle --stop-at 5 --duration 7"; do
+        echo "clean_${run%%:*}_$rate|${run#*:} --rate $rate --encoder-noise 2|none|d == -1 && z == -1"
+    done
+done >>"$tmp/cases"
+echo "clean_realistic_circle|--trajectory circle --params docs/examples/realistic-motors.params --encoder-noise 2|none|d == -1 && z == -1" >>"$tmp/cases"
+echo "clean_realistic_velocity|--velocity 0.5,0,0 --duration 5 --params docs/examples/realistic-motors.params --encoder-noise 2|none|d == -1 && z == -1" >>"$tmp/cases"
+
+# Two at a time (the machine's cores).
+n=0
 while IFS='|' read -r name args want cond; do
     # shellcheck disable=SC2086
     "$bin" sim $args >"$tmp/$name.out" 2>&1 &
+    n=$((n + 1))
+    [ $((n % 2)) -eq 0 ] && wait
 done <"$tmp/cases"
 wait
 
@@ -48,9 +83,9 @@ while IFS='|' read -r name args want cond; do
 done <"$tmp/cases"
 
 # The firmware in QEMU: link loss (the host stops its heartbeats) and e-stop.
-"$bin" hil --qemu "$elf" --trajectory circle --duration 3.5 --inject link-loss@0.5 \
+"$bin" hil --qemu "$elf" --trajectory circle --duration 2 --inject link-loss@0.5 \
     --out "$tmp/link.oclog" >"$tmp/qemu-link-loss.out" 2>&1
-judge qemu-link-loss link-loss "d >= 0 && d <= 101 && z > d"
+judge qemu-link-loss link-loss "d >= 0 && d <= 101 && z > d && z <= 1000"
 "$bin" hil --qemu "$elf" --trajectory circle --duration 1 --inject estop@0.5 \
     --out "$tmp/estop.oclog" >"$tmp/qemu-estop.out" 2>&1
 judge qemu-estop estop "d >= 0 && d <= 1 && z >= 0 && z - d <= 5"

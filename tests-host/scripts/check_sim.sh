@@ -66,11 +66,12 @@ check mass_0.8 "rms <= 3 && max <= 8"
 check mass_1.2 "rms <= 3 && max <= 8"
 
 # Four times faster than the motors can go: the command is scaled within the
-# duty limit; 2 s at under half of it is a persistent-saturation fault
-# (docs/safety.md): a controlled stop, then the motors off (mode 0) at rest.
+# duty limit, the robot falls behind, and the following error (over 20 mm for
+# 100 ms, docs/safety.md) comes before 2 s of persistent saturation would: a
+# controlled stop, then the motors off (mode 0) at rest.
 spawn saturation "$bin" sim --trajectory circle --period 15 --duration 40
 wait
-check saturation "sat > 1000 && duty <= 0.95 && speed < 0.01 && mode == 0" saturation
+check saturation "sat > 1000 && duty <= 0.95 && speed < 0.01 && mode == 0" following-error
 
 # A stop mid-lap: decelerates along the path, then holds (mode 1) at rest
 # with the steering still; realistic motors (rotor inertia, gear friction).
