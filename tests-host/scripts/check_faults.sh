@@ -1,8 +1,10 @@
 #!/bin/sh
-# Fault injection (issue 6, docs/safety.md): every kind on the simulated
-# robot, its detection time and the time until every duty is zero, against
-# the targets; clean runs with encoder noise raise nothing; link loss and
-# e-stop also through the firmware in QEMU, replayed bit-exactly.
+# Fault injection (issues 6 and 16, docs/safety.md): every kind on the
+# simulated robot, its detection time and the time until every duty is zero,
+# against the targets, at 500 Hz, 1 kHz and 10 kHz for the kinds of issue 16;
+# clean runs with encoder noise raise nothing (paths, velocity starts, stops,
+# three rates, realistic motors); link loss, e-stop and the kinds of issue 16
+# also through the firmware in QEMU, replayed bit-exactly.
 #   check_faults.sh OMNICASTER QEMU_ELF
 set -u
 # shellcheck source=tests-host/scripts/lib.sh
@@ -89,7 +91,18 @@ judge qemu-link-loss link-loss "d >= 0 && d <= 101 && z > d && z <= 1000"
 "$bin" hil --qemu "$elf" --trajectory circle --duration 1 --inject estop@0.5 \
     --out "$tmp/estop.oclog" >"$tmp/qemu-estop.out" 2>&1
 judge qemu-estop estop "d >= 0 && d <= 1 && z >= 0 && z - d <= 5"
-for log in link estop; do
+# The new kinds through the firmware in QEMU, at 5 s as on the host: the same
+# detection to the millisecond, and each log replays bit for bit.
+for kind in encoders-frozen motor-stall obstacle count-loss; do
+    "$bin" hil --qemu "$elf" --trajectory circle --duration 5.5 --inject "$kind@5" \
+        --out "$tmp/$kind.oclog" >"$tmp/qemu-$kind.out" 2>&1 &
+done
+wait
+judge qemu-encoders-frozen encoders-frozen "d >= 0 && d <= 100 && z - d <= 5"
+judge qemu-motor-stall motor-stall "d >= 0 && d <= 100 && z - d <= 5"
+judge qemu-obstacle obstacle "d >= 0 && d <= 100 && z - d <= 5"
+judge qemu-count-loss count-loss "d >= 0 && d <= 500 && z > d"
+for log in link estop encoders-frozen motor-stall obstacle count-loss; do
     out=$("$bin" replay "$tmp/$log.oclog" --check 2>&1)
     if [ "$(field mismatches "$out")" = 0 ]; then
         ok "replay of the QEMU $log run: $out"
