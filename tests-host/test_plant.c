@@ -654,6 +654,54 @@ static void init_rejects_non_physical_parameters_and_singular_robot(void **state
     assert_close(plant_kinetic_energy_j(&plant) - plant_kinetic_energy_j(&bare), rotor_j, 1e-12);
 }
 
+/* An open lead: no current and no motor torque whatever the duty; the others drive on. */
+static void an_open_lead_carries_no_current_and_gives_no_torque(void **state)
+{
+    (void)state;
+    struct plant_params params;
+    lossy_params(&params);
+    struct plant plant;
+    init_ok(&plant, &params, moving_q0, moving_nu0, NULL);
+    run(&plant, mixed_duty, 0.05);
+    double current[6];
+    plant_motor_currents_a(&plant, current);
+    assert_true(fabs(current[0]) > 0.1); /* it carried current before */
+    plant_set_open_lead(&plant, 0);
+    run(&plant, mixed_duty, 0.2);
+    double motor[6];
+    plant_motor_currents_a(&plant, current);
+    plant_joint_torques_nm(&plant, motor, NULL);
+    assert_true(current[0] == 0.0 && motor[0] == 0.0);
+    assert_true(fabs(current[2]) > 0.01 && fabs(motor[2]) > 1e-3); /* drive 2 still drives */
+    assert_state_finite(&plant);
+}
+
+/* The anchor holds the platform within millimetres against full duty, and stays put. */
+static void an_anchored_platform_stays_within_millimetres_of_its_pose(void **state)
+{
+    (void)state;
+    struct plant_params params;
+    plant_params_default(&params);
+    struct plant plant;
+    init_ok(&plant, &params, moving_q0, moving_nu0, NULL);
+    double x0, y0, b0;
+    plant_pose(&plant, &x0, &y0, &b0);
+    plant_set_anchor(&plant, 2e4, 1e3);
+    const double full[6] = {1.0, 0.2, 1.0, -0.2, 0.0, 0.0};
+    run(&plant, full, 1.0);
+    double x, y, b, nu[3];
+    plant_pose(&plant, &x, &y, &b);
+    plant_state(&plant, NULL, nu);
+    /* It started at 0.36 m/s: the spring took that up within 20 mm (17.8), and 0.05 rad. */
+    assert_true(hypot(x - x0, y - y0) < 0.02 && fabs(b - b0) < 0.05);
+    assert_true(hypot(nu[0], nu[1]) < 1e-3);
+    /* Unanchored, the same duty turns it by more than half a radian in that second. */
+    init_ok(&plant, &params, moving_q0, moving_nu0, NULL);
+    run(&plant, full, 1.0);
+    plant_pose(&plant, &x, &y, &b);
+    assert_true(fabs(b - b0) > 0.5); /* 1.48 rad */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -671,6 +719,8 @@ int main(void)
         cmocka_unit_test(step_uses_ceil_of_duration_over_substep_equal_substeps),
         cmocka_unit_test(failed_step_leaves_state_unchanged),
         cmocka_unit_test(init_rejects_non_physical_parameters_and_singular_robot),
+        cmocka_unit_test(an_open_lead_carries_no_current_and_gives_no_torque),
+        cmocka_unit_test(an_anchored_platform_stays_within_millimetres_of_its_pose),
     };
     const int count = (int)(sizeof(tests) / sizeof(tests[0]));
     const int failed = cmocka_run_group_tests(tests, NULL, NULL);
