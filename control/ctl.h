@@ -110,7 +110,7 @@ struct ctl_outputs {
 
 /*
  * Faults latch until a CLEAR_FAULT command given in IDLE; while one is set,
- * only IDLE, STOP and CLEAR_FAULT are taken. Bits 2-10 are monitor.h's
+ * only IDLE, STOP and CLEAR_FAULT are taken. Bits 2-14 are monitor.h's
  * MONITOR_FAULT_*; the reaction to each is in docs/safety.md: motors off at
  * once (IDLE), or a controlled stop along the path, a short hold, then off.
  */

@@ -215,9 +215,11 @@ static uint32_t index_watch(struct monitor_index *x, const struct monitor_config
  * counter latched at its index pulses (one a motor turn) moves by whole
  * turns of n counts between two pulses, forward or back, so the difference
  * of the latest latch from the one the last check saw is a multiple of n;
- * off by more than the tolerance, counts were lost (or gained). Each check
- * compares at most a round's pulses (a drive turns its motor less than a
- * turn in a round), so a loss of 1 % in 100 turns cannot wrap back to 0.
+ * off by more than the tolerance, counts were lost (or gained). The
+ * difference of two 16-bit latches is right within 2^15 counts (8 turns of
+ * 4096; the fastest motor, 1.5 times its no-load speed, turns 1.6 in a round
+ * at 1 kHz, 3.2 at 500 Hz) and taken modulo a turn, so the pulses of a round
+ * may be any number.
  */
 static uint32_t drive_count_check(struct monitor *m, const struct monitor_config *config,
                                   unsigned k)
@@ -229,9 +231,9 @@ static uint32_t drive_count_check(struct monitor *m, const struct monitor_config
     m->drive_pulsed &= (uint8_t)~bit;
     const uint16_t latch = m->drive_latch[k];
     uint32_t faults = 0u;
-    if ((m->drive_index_seen & bit) != 0u) {
+    const int32_t n = config->drive_index_counts;
+    if ((m->drive_index_seen & bit) != 0u && n > 0) {
         /* The wrap-safe difference of two 16-bit latches, then its distance from a whole turn. */
-        const int32_t n = config->drive_index_counts;
         int32_t r = (int16_t)(uint16_t)(latch - m->drive_index_count[k]) % n;
         r = r < 0 ? -r : r;
         const int32_t off = 2 * r < n ? r : n - r;

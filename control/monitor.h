@@ -74,7 +74,8 @@ struct monitor_config {
     float following_max_m;         /**< position error (world, norm) above this ... */
     float following_max_rad;       /**< ... or heading error above this ... */
     float following_time_s;        /**< ... for this long */
-    /** with the platform slower than these: held (an obstacle) */
+    /** with the platform slower than a quarter of the reference's speed plus the first and
+     * a quarter of its turn rate plus the second: held (an obstacle) */
     float obstacle_speed_m_s;
     float obstacle_rate_rad_s;
     float obstacle_time_s; /**< ... for this long */
@@ -123,17 +124,23 @@ struct monitor_index {
  *   slot   0 .. 5             6 .. 9                      0           1
  *          stuck, joint 0..5  stall, powered joint 0..3   saturation  residual
  *
- *   slot   2 .. 4             7                 8           9
- *          count, drive 1..3  following error   obstacle    frozen (all six still)
+ *   slot   2          5                6 .. 8              9
+ *          obstacle   following error  count, drive 1..3   frozen (all six still)
+ *
+ * The obstacle comes before the stall checks (a held platform is no stall),
+ * the frozen check after the six stuck checks whose stillness it reads; the
+ * rest sit where the worst step (a STOP during a velocity ramp) costs least
+ * (docs/step-cost.md).
  *
  * Ten steps: the default times at 1 kHz (20 ms, 50 ms, 100 ms, 2 s) are
- * whole rounds, and each fault comes within a round of its time.
+ * whole rounds, and each fault comes within a round of its time (a count
+ * loss within a round of the index pulse that shows it).
  */
 #define MONITOR_ROUND_STEPS     10u
 #define MONITOR_SLOT_STALL      6u /**< 6..9: the stall checks of the powered joints 0..3 */
 #define MONITOR_SLOT_SATURATION 0u
 #define MONITOR_SLOT_RESIDUAL   1u
-#define MONITOR_SLOT_COUNT      6u /**< 2..4: the count checks of drives 1..3 */
+#define MONITOR_SLOT_COUNT      6u /**< 6..8: the count checks of drives 1..3 */
 #define MONITOR_SLOT_FOLLOWING  5u
 #define MONITOR_SLOT_OBSTACLE   2u
 #define MONITOR_SLOT_FROZEN     9u /**< after the round's stuck checks (slots 0..5) */
@@ -207,7 +214,8 @@ void monitor_init(struct monitor *m, const struct estimator *est);
  *                    counts per turn and index angles)
  * @param flags       MONITOR_INPUT_* of this step
  * @param index_flags bit k: joint k's index fired (as given to the estimator)
- * @param index_counts the counter latched at each index that fired
+ * @param index_counts the counter latched at each index that fired (a drive's
+ *                    is kept for its count check in the round)
  * @param dt_s        control period, 1e-4..2e-3 s
  * @return MONITOR_FAULT_* found. Context: the control step.
  */
@@ -219,8 +227,9 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config
 /**
  * The step's outputs: non-finite values, and in their slots of the round
  * persistent saturation and, while the motors run, stuck encoders (against
- * the estimator's chain_rates, the least-squares fit of all six encoders)
- * and stalled motors.
+ * the estimator's chain_rates, the least-squares fit of all six encoders),
+ * stalled motors, frozen encoders, an obstacle, the following error (on a
+ * path, monitor.on_path) and the drives' counts between index pulses.
  * @param motors_on       the motors run (not IDLE); the stuck and stall checks
  *                        both also wait for every steering angle to be homed
  *                        (for the stuck check the fit's prediction is no
