@@ -432,6 +432,11 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
             return;
         }
         hal_tick_stop();
+        /* The session's motors are the host's simulation: the power stage is
+         * held off whatever the steps compute; the watchdog waits for the
+         * host's samples (docs/board.md, Watchdog). */
+        hal_hil_power_hold(true);
+        hal_watchdog_start(APP_WATCHDOG_HIL_US);
         const uint32_t saved = hal_lock_tick();
         app->hil_start = st;
         app->hil_init_pending = true;
@@ -593,6 +598,10 @@ void app_main(void)
     }
     for (;;) {
         app_poll(app);
-        hal_idle();
+        /* In a HIL session no tick wakes the loop, and the samples come by
+         * DMA, which wakes nothing: the loop polls instead of sleeping. */
+        if (!app->hil) {
+            hal_idle();
+        }
     }
 }

@@ -49,6 +49,10 @@
 #define APP_WATCHDOG_PERIODS 8u
 /** ...and never below this, so that a long main-loop pass (a frame) is covered. */
 #define APP_WATCHDOG_MIN_US 2000u
+/** In a HIL session the tick runs once per host sample: the watchdog waits
+ * 100 ms at the fastest LSI (up to 276 ms at the slowest), twice the 50 ms a
+ * USB-serial adapter adds between two samples. */
+#define APP_WATCHDOG_HIL_US 100000u
 /** Link bytes parsed per main-loop pass at most. */
 #define APP_RX_BYTES_PER_POLL 512u
 /** Cycle statistics window (ticks); a power of two. */

@@ -100,10 +100,20 @@ void hal_encoders_read(uint16_t counts[HAL_NJOINT], uint8_t *index_flags,
 
 /**
  * Set the four signed duties (-1..1; sign = direction) and enable the motor
- * drivers. Refused (everything off) while the e-stop input is active.
+ * drivers until the next tick (on the F407, one pulse of the dynamic enable).
+ * Refused (everything off) while the e-stop input is active or latched, and
+ * while hal_hil_power_hold() holds the power stage.
  * Context: tick.
  */
 void hal_motors_write(const float duty[HAL_NMOTOR]);
+
+/**
+ * Hold the power stage off (@p hold true) or let it run again: while held,
+ * hal_motors_write() writes zero compares and gives the drivers no enable,
+ * whatever duties it is given (a HIL session: the motors are the host's
+ * simulation). Context: main, with the tick not running (HIL_START, HIL_STOP).
+ */
+void hal_hil_power_hold(bool hold);
 
 /** Zero duty and drivers disabled. Context: any. */
 void hal_motors_off(void);
@@ -135,7 +145,10 @@ size_t hal_link_read(uint8_t *out, size_t max);
 /** Queue @p len bytes on the link, all or nothing. Context: main; never blocks. */
 bool hal_link_write(const uint8_t *data, size_t len);
 
-/** Start the watchdog with at least @p timeout_min_us. Context: init. */
+/**
+ * Start the watchdog with at least @p timeout_min_us, or give the running one
+ * that timeout (it cannot be stopped). Context: init; main for a HIL session's.
+ */
 void hal_watchdog_start(uint32_t timeout_min_us);
 
 /** Reload the watchdog. Context: main. */

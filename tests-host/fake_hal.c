@@ -63,6 +63,11 @@ void hal_encoders_read(uint16_t counts[HAL_NJOINT], uint8_t *index_flags,
 
 void hal_motors_write(const float duty[HAL_NMOTOR])
 {
+    if (fake_hal.hil_hold) {
+        fake_hal.held_writes++; /* as the boards: zero compares, no enable */
+        hal_motors_off();
+        return;
+    }
     if (hal_estop_active()) {
         hal_motors_off();
         return;
@@ -77,6 +82,15 @@ void hal_motors_off(void)
     memset(fake_hal.duty, 0, sizeof(fake_hal.duty));
     fake_hal.drivers_enabled = false;
     fake_hal.motor_offs++;
+}
+
+void hal_hil_power_hold(bool hold)
+{
+    fake_hal.hil_hold = hold;
+    fake_hal.hil_hold_calls++;
+    if (hold) {
+        hal_motors_off();
+    }
 }
 
 void hal_motors_emergency_off(void)

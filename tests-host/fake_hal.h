@@ -31,6 +31,9 @@ struct fake_hal {
     bool drivers_enabled;
     unsigned motor_writes;
     unsigned motor_offs;
+    bool hil_hold;                   /**< hal_hil_power_hold()'s state */
+    unsigned hil_hold_calls;         /**< its calls */
+    unsigned held_writes;            /**< hal_motors_write() calls refused by the hold */
     uint8_t rx[FAKE_HAL_LINK_BYTES]; /**< bytes the board will receive */
     size_t rx_len, rx_pos;
     uint8_t tx[FAKE_HAL_LINK_BYTES]; /**< bytes the board sent */

@@ -489,9 +489,9 @@ static struct proto_hil_output hil_step(uint32_t step, uint8_t flags)
     return h;
 }
 
-static void a_command_is_applied_in_one_step_and_the_next_steps_take_none(void **state)
+/* HIL_START at the origin with the steering angles known (90 deg), accepted. */
+static void hil_start_homed(void)
 {
-    (void)state;
     struct proto_hil_start st;
     memset(&st, 0, sizeof(st));
     st.phi_rad[0] = st.phi_rad[1] = st.phi_rad[2] = 1.5707964f;
@@ -500,15 +500,29 @@ static void a_command_is_applied_in_one_step_and_the_next_steps_take_none(void *
     host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
     app_poll(app);
     assert_int_equal(last_ack(PROTO_HIL_START), PROTO_OK);
+}
+
+/* Step 0 of a session, then a VELOCITY command for the next step. */
+static void hil_first_step_then_velocity(float vx_m_s, float vy_m_s, float w_rad_s)
+{
     tx_pos = fake_hal.tx_len;
     (void)hil_step(0, 0);
     struct proto_command c;
     memset(&c, 0, sizeof(c));
     c.kind = CTL_CMD_VELOCITY;
-    c.velocity[0] = 0.05f;
-    c.velocity[2] = 0.1f;
+    c.velocity[0] = vx_m_s;
+    c.velocity[1] = vy_m_s;
+    c.velocity[2] = w_rad_s;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
     host_send(PROTO_COMMAND, payload, proto_pack_command(&c, payload));
     app_poll(app);
+}
+
+static void a_command_is_applied_in_one_step_and_the_next_steps_take_none(void **state)
+{
+    (void)state;
+    hil_start_homed();
+    hil_first_step_then_velocity(0.05f, 0.0f, 0.1f);
     struct proto_hil_output h = hil_step(1, 0);
     assert_int_equal(h.command.kind, CTL_CMD_VELOCITY);
     assert_int_equal(h.command.seq, 1);
@@ -536,6 +550,33 @@ static void a_command_is_applied_in_one_step_and_the_next_steps_take_none(void *
     assert_true((h.app_faults & APP_FAULT_ESTOP) != 0u);
 }
 
+/* HIL mode never powers the motors: the steps compute duties and the board
+ * reports them, but the power stage is held off; the watchdog waits longer. */
+static void a_hil_session_holds_the_power_stage_off_whatever_the_steps_compute(void **state)
+{
+    (void)state;
+    run(2);
+    assert_false(fake_hal.hil_hold);
+    hil_start_homed();
+    assert_true(fake_hal.hil_hold);
+    assert_int_equal(fake_hal.hil_hold_calls, 1);
+    assert_int_equal(fake_hal.watchdog_timeout_us, APP_WATCHDOG_HIL_US);
+    hil_first_step_then_velocity(0.0f, 0.3f, 0.0f);
+    float max_duty = 0.0f;
+    for (uint32_t step = 1; step < 50; step++) {
+        const struct proto_hil_output h = hil_step(step, 0);
+        assert_int_equal(h.motors_on, 1);
+        for (unsigned k = 0; k < HAL_NMOTOR; k++) {
+            max_duty = fmaxf(max_duty, fabsf(h.duty[k]));
+            assert_true(fake_hal.duty[k] == 0.0f);
+        }
+        assert_false(fake_hal.drivers_enabled);
+    }
+    assert_true(max_duty > 1e-4f); /* the law drives: the ramp begins */
+    assert_int_equal(fake_hal.held_writes, 49);
+    assert_int_equal(fake_hal.motor_writes, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -557,6 +598,8 @@ int main(void)
         cmocka_unit_test_setup(info_reports_rate_board_and_parameter_hash, setup),
         cmocka_unit_test_setup(each_hil_sample_runs_exactly_one_step_and_gets_its_output, setup),
         cmocka_unit_test_setup(a_command_is_applied_in_one_step_and_the_next_steps_take_none,
+                               setup),
+        cmocka_unit_test_setup(a_hil_session_holds_the_power_stage_off_whatever_the_steps_compute,
                                setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

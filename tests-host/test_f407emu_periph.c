@@ -111,7 +111,7 @@ static const struct emu_bus fake_bus = {
 static struct emu_chip *new_chip(uint32_t hse_hz, uint32_t lsi_hz)
 {
     memset(&fk, 0, sizeof(fk));
-    const struct f407emu_options opt = {hse_hz, lsi_hz, false};
+    const struct f407emu_options opt = {hse_hz, lsi_hz, false, F407EMU_ENABLE_HOLD_PS};
     struct emu_chip *chip = emu_chip_create(&fake_bus, &opt);
     assert_non_null(chip);
     return chip;
@@ -611,16 +611,38 @@ static void pwm_duty_is_ccr_over_arr_plus_1_after_the_update(void **state)
     assert_float_equal(m.duty[2], 0.25f, 1e-6f);
     assert_float_equal(m.duty[3], 0.0f, 1e-6f);
     assert_false(m.enable);
-    /* Direction pin high: negative duty. Enable: PD4 an output driven high. */
+    assert_true(m.compare_set);
+    /* Direction pin high: negative duty. Enable: the driver board's
+     * monostable, on for 1.5 ms from each rising edge of PD4 as an output. */
     pin_output(chip, "GPIOD", 0);
     pin_output(chip, "GPIOD", 4);
     wr(chip, "GPIOD", 0x18, (1u << 0) | (1u << 4));
     emu_chip_motors(chip, &m);
     assert_float_equal(m.duty[0], -0.5f, 1e-6f);
     assert_true(m.enable);
+    assert_true(m.enable_pin);
+    assert_int_equal(m.enable_edges, 1);
     assert_true(emu_chip_pin_get(chip, 'D', 4));
-    wr(chip, "GPIOD", 0x18, 1u << 20);
+    wr(chip, "GPIOD", 0x18, 1u << 20); /* the pulse ends: the monostable holds */
     emu_chip_motors(chip, &m);
+    assert_true(m.enable);
+    assert_false(m.enable_pin);
+    const uint64_t edge_ps = fk.now_ps;
+    run_to(chip, edge_ps + 1400 * PS_PER_US, NULL);
+    wr(chip, "GPIOD", 0x18, 1u << 4); /* retriggered 1.4 ms later */
+    wr(chip, "GPIOD", 0x18, 1u << 20);
+    run_to(chip, edge_ps + 2800 * PS_PER_US, NULL);
+    emu_chip_motors(chip, &m);
+    assert_true(m.enable);
+    assert_int_equal(m.enable_edges, 2);
+    run_to(chip, edge_ps + 2950 * PS_PER_US, NULL); /* 1.55 ms after the last edge */
+    emu_chip_motors(chip, &m);
+    assert_false(m.enable);
+    /* A level held high is no edge: the drivers stay off. */
+    wr(chip, "GPIOD", 0x18, 1u << 4);
+    run_to(chip, fk.now_ps + 1600 * PS_PER_US, NULL);
+    emu_chip_motors(chip, &m);
+    assert_true(m.enable_pin);
     assert_false(m.enable);
     assert_int_equal(fk.fails, 0);
     emu_chip_destroy(chip);

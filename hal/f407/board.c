@@ -72,6 +72,7 @@ static struct {
     struct rcc_clocks clocks;
     float pwm_steps[HAL_NMOTOR]; /* compare steps of a PWM period (ARR + 1): full duty */
     volatile bool estop;         /* latched by the e-stop interrupt until hal_estop_release() */
+    bool hil_hold; /* a HIL session: the power stage held off (hal_hil_power_hold()) */
     struct usart link;
 } board;
 
@@ -195,14 +196,24 @@ void hal_encoders_read(uint16_t counts[HAL_NJOINT], uint8_t *index_flags,
 
 void hal_motors_write(const float duty[HAL_NMOTOR])
 {
-    if (board.estop || gpio_read(pin_estop)) {
+    if (board.hil_hold || board.estop || gpio_read(pin_estop)) {
         hal_motors_off();
         return;
     }
-    /* Motor m's direction is PD<m> and the drivers' enable PD4: one write of
-     * port D's set/reset register switches the four directions and the
-     * enable together (docs/board.md). */
-    uint32_t port_d = 1u << pin_driver_enable.pin;
+    /* The dynamic enable (docs/board.md): PD4's rising edge retriggers the
+     * driver board's monostable, which holds the drivers on for 1.5 ms; the
+     * pulse lasts while the compares are written and ends with the direction
+     * write. Checked and raised with interrupts masked (three instructions):
+     * an e-stop that came after the check above gives no edge. */
+    cortex_irq_disable_all();
+    const bool stopped = board.estop;
+    if (!stopped) {
+        GPIOD->BSRR = 1u << pin_driver_enable.pin;
+    }
+    cortex_irq_enable_all();
+    /* Motor m's direction is PD<m>: one write of port D's set/reset register
+     * switches the four directions and ends the enable pulse. */
+    uint32_t port_d = 1u << (pin_driver_enable.pin + 16u);
     for (unsigned m = 0; m < HAL_NMOTOR; m++) {
         float d = duty[m];
         d = d > 1.0f ? 1.0f : d;
@@ -217,6 +228,11 @@ void hal_motors_write(const float duty[HAL_NMOTOR])
                     (uint32_t)((reverse ? -d : d) * board.pwm_steps[m] + 0.5f));
     }
     GPIOD->BSRR = port_d;
+    /* An e-stop during the compares' writes: its handler's zeros may have been
+     * written over. Off again; no edge follows until the latch is released. */
+    if (board.estop) {
+        hal_motors_emergency_off();
+    }
 }
 
 void hal_motors_off(void)
@@ -235,6 +251,14 @@ void hal_motors_emergency_off(void)
     TIM9->CCR[1] = 0u;
     TIM12->CCR[0] = 0u;
     TIM12->CCR[1] = 0u;
+}
+
+void hal_hil_power_hold(bool hold)
+{
+    board.hil_hold = hold;
+    if (hold) {
+        hal_motors_off();
+    }
 }
 
 bool hal_estop_active(void)

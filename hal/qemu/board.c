@@ -91,6 +91,11 @@ void hal_motors_emergency_off(void)
 {
 }
 
+void hal_hil_power_hold(bool hold)
+{
+    (void)hold; /* no power stage: every duty goes back in PROTO_HIL_OUTPUT only */
+}
+
 bool hal_estop_active(void)
 {
     return false; /* the simulated e-stop is a flag of each sample */

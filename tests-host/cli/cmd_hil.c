@@ -39,6 +39,7 @@ int cmd_hil(int argc, char **argv)
     struct hil_target target;
     hil_target_default(&target);
     bool icount = true, have_trajectory = false, home_given = false;
+    bool samples = false; /* --emulate in HIL mode: HIL_START and samples over USART3 */
     const char *emulate_elf = NULL, *profile_path = NULL;
     uint32_t lsi_hz = 0;
     unsigned long host_latency_ms = 0;
@@ -108,6 +109,11 @@ int cmd_hil(int argc, char **argv)
                                    "link-loss, estop, motor-stall, nan; with --emulate also "
                                    "estop-pulse, tick-stall, hse-fail, rx-flood, halt)");
             }
+        } else if (strcmp(o, "--samples") == 0) {
+            if (strcmp(v, "yes") != 0 && strcmp(v, "no") != 0) {
+                return usage_error("--samples takes yes or no");
+            }
+            samples = strcmp(v, "yes") == 0;
         } else if (strcmp(o, "--emulate") == 0) {
             emulate_elf = v;
         } else if (strcmp(o, "--profile") == 0) {
@@ -149,7 +155,10 @@ int cmd_hil(int argc, char **argv)
         return usage_error(
             "board injections, --lsi-hz, --host-latency-ms and --profile need --emulate");
     }
-    if (emulate_elf != NULL) {
+    if (samples && (emulate_elf == NULL || board_inject != HIL_EMU_INJECT_NONE)) {
+        return usage_error("--samples yes needs --emulate and no board injection");
+    }
+    if (emulate_elf != NULL && !samples) {
         /* The image starts as on a robot: steering angles unknown, so it homes. */
         if (home_given && !opt.home) {
             return usage_error("--emulate always homes first (the image starts with its "
@@ -184,7 +193,7 @@ int cmd_hil(int argc, char **argv)
     static struct hil_emu emu;
     const int opened = emulate_elf != NULL
                            ? hil_link_open_emulate(&link, &emu, emulate_elf, lsi_hz, board_inject,
-                                                   board_inject_at_s, log)
+                                                   board_inject_at_s, samples ? NULL : log)
                            : hil_target_open(&target, "hil", icount, &link);
     if (opened != 0 && emulate_elf != NULL) {
         cli_error("hil: %s", link.error);
@@ -207,8 +216,12 @@ int cmd_hil(int argc, char **argv)
     } else {
         opt.rate_hz = (float)run.info.control_rate_hz;
         opt.csv = csv;
-        opt.remote_start = emulate_elf != NULL ? hil_emu_remote_start : hil_remote_start;
-        opt.remote_step = emulate_elf != NULL ? hil_emu_remote_step : hil_remote_step;
+        /* The emulated board's own pins, or HIL samples (QEMU, a device, or the
+         * emulated board with --samples yes, its pins watched). */
+        const bool pins = emulate_elf != NULL && !samples;
+        emu.samples = samples;
+        opt.remote_start = pins ? hil_emu_remote_start : hil_remote_start;
+        opt.remote_step = pins ? hil_emu_remote_step : hil_remote_step;
         opt.remote_ctx = &run;
         emu.host_latency_ms = (uint32_t)host_latency_ms;
         opt.remote_latency_s = 1e-3f * (float)host_latency_ms;
@@ -253,7 +266,14 @@ int cmd_hil(int argc, char **argv)
         return status;
     }
     char extra[400];
-    if (emulate_elf != NULL) {
+    if (samples) {
+        /* HIL mode on the emulated board: what its power stage did meanwhile. */
+        snprintf(extra, sizeof(extra),
+                 " board=f407-emu-samples hil_pin_checks=%u hil_enable_edges=%u hil_enable_on=%u "
+                 "hil_compare_on=%u resets=%u",
+                 (unsigned)emu.pins.checks, (unsigned)emu.pins.edges, (unsigned)emu.pins.enable_on,
+                 (unsigned)emu.pins.compare_on, (unsigned)emu_stats.resets);
+    } else if (emulate_elf != NULL) {
         int n =
             snprintf(extra, sizeof(extra), " board=f407-emu isr_insns_max=%u isr_insns_mean=%.0f",
                      (unsigned)emu_max, emu_mean);
@@ -266,10 +286,11 @@ int cmd_hil(int argc, char **argv)
             res.zero_duty_ms = events.motors_on_again_ms < 0.0 ? events.motors_off_ms : -1.0;
             snprintf(
                 extra + n, sizeof(extra) - (size_t)n,
-                " inject=%s motors_off_ms=%.3f motors_on_again_ms=%.3f resets=%u "
+                " inject=%s motors_off_ms=%.3f enable_off_ms=%.3f motors_on_again_ms=%.3f "
+                "resets=%u "
                 "ticks_missing=%u app_faults=0x%05x ctl_faults=%s rx_overruns=%u rx_dropped=%u",
-                hil_emu_inject_name(board_inject), events.motors_off_ms, events.motors_on_again_ms,
-                (unsigned)events.resets, (unsigned)events.ticks_missing,
+                hil_emu_inject_name(board_inject), events.motors_off_ms, events.enable_off_ms,
+                events.motors_on_again_ms, (unsigned)events.resets, (unsigned)events.ticks_missing,
                 (unsigned)events.app_faults_end, sim_fault_name(res.faults),
                 (unsigned)emu_stats.uart_rx_overruns, (unsigned)emu_stats.uart_rx_dropped);
         }

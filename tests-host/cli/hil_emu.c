@@ -134,6 +134,18 @@ static bool write_step(struct hil_emu *e, const struct oclog_step *st)
     return oclog_write_step(e->log, &st->sample, &st->output);
 }
 
+/* HIL mode: the power stage as the pins have it, counted (the session must
+ * never enable it, whatever the steps compute). */
+static void watch_hil_pins(struct hil_emu *e)
+{
+    struct f407emu_motors m;
+    f407emu_motors(e->emu, &m);
+    e->pins.checks++;
+    e->pins.enable_on += m.enable ? 1u : 0u;
+    e->pins.compare_on += m.compare_set ? 1u : 0u;
+    e->pins.edges = m.enable_edges;
+}
+
 /* One control tick has returned: read it as a probe would, log it. */
 static int take_tick(struct hil_emu *e)
 {
@@ -190,6 +202,9 @@ static int take_tick(struct hil_emu *e)
     if (e->injected && e->events.detect_ms < 0.0 && (app_faults & ~e->app_faults_at_inject) != 0u) {
         e->events.detect_ms = ms_since_injection(e);
         e->events.first_app_fault = app_faults & ~e->app_faults_at_inject;
+    }
+    if (e->samples) {
+        watch_hil_pins(e);
     }
     e->last_out = out;
     e->last_app_faults = app_faults;
@@ -363,6 +378,7 @@ int hil_emu_open(struct hil_emu *e, struct hil_link *link, const char *elf, uint
 {
     memset(e, 0, sizeof(*e));
     e->events.reset_ms = e->events.motors_off_ms = e->events.motors_on_again_ms = -1.0;
+    e->events.enable_off_ms = -1.0;
     e->events.detect_ms = -1.0;
     e->inject = inject;
     e->inject_at_s = inject_at_s;
@@ -435,6 +451,9 @@ static int wait_emulated(struct hil_link *link, uint8_t type, struct proto_frame
         if (hil_emu_run(e, deadline, true) != 0) {
             snprintf(link->error, sizeof(link->error), "%s", e->error);
             return -1;
+        }
+        if (e->samples) {
+            watch_hil_pins(e);
         }
     }
 }
@@ -538,6 +557,9 @@ static void watch_motors(struct hil_emu *e)
     struct f407emu_motors m;
     f407emu_motors(e->emu, &m);
     const bool on = motors_driven(&m);
+    if (!m.enable && e->events.enable_off_ms < 0.0) {
+        e->events.enable_off_ms = ms_since_injection(e);
+    }
     if (!on && e->events.motors_off_ms < 0.0) {
         e->events.motors_off_ms = ms_since_injection(e);
     } else if (on && e->events.motors_off_ms >= 0.0 && e->events.motors_on_again_ms < 0.0) {

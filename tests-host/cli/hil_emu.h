@@ -41,6 +41,8 @@ struct hil_emu_events {
     double reset_ms;      /**< the first reset after the injection */
     double motors_off_ms; /**< the first moment every output was off (enable low or all duty 0) */
     double motors_on_again_ms; /**< driven again after that, without a new command */
+    double enable_off_ms;      /**< the first moment the drivers' effective enable (the board's
+                                    monostable) was off */
     uint32_t resets;
     uint32_t ticks_missing;   /**< sim steps that found no control tick */
     uint32_t app_faults_end;  /**< the firmware's APP_FAULT_* bits at the end */
@@ -92,6 +94,15 @@ struct hil_emu {
     bool await_boot_counts; /**< reset: the next tick's entry gives app_init()'s counts */
     bool halted;
     bool stall_released;
+    /** HIL mode on the emulated board (hil --emulate --samples yes): HIL_START
+     * and HIL_SAMPLEs over USART3; the pins are checked at every tick. */
+    bool samples;
+    struct hil_emu_pins {
+        uint32_t checks;     /**< ticks and steps at which the pins were read */
+        uint32_t enable_on;  /**< of them with the drivers' effective enable on */
+        uint32_t compare_on; /**< of them with a PWM compare not zero */
+        uint32_t edges;      /**< PD4's rising edges since power-on */
+    } pins;
     uint64_t flood_end_ps, flood_next_ps;
     uint32_t flood_rng;
     char error[240];

@@ -251,6 +251,18 @@ static struct gpio *port_of(struct emu_chip *chip, char port)
     return i < CHIP_NGPIO ? &chip->gpio[i] : NULL;
 }
 
+void chip_board_pins_rose(struct emu_chip *chip, unsigned port, uint16_t rose)
+{
+    /* PD4 triggers the driver board's enable monostable while it is an output
+     * (an input floats to the board's pull-down: no edge). */
+    if (port == 3u && (rose & (1u << BOARD_ENABLE_PIN)) != 0u &&
+        gpio_pin_output(&chip->gpio[3], BOARD_ENABLE_PIN)) {
+        chip->enable_triggered = true;
+        chip->enable_edges++;
+        chip->enable_trigger_ps = chip_now(chip);
+    }
+}
+
 /* The plant drives @p pin of @p port to @p level (the board's wire). */
 static void drive_pin(struct emu_chip *chip, char port, unsigned pin, bool level)
 {
@@ -394,6 +406,7 @@ void emu_chip_encoder_move(struct emu_chip *chip, unsigned timer_no, int32_t edg
 void emu_chip_motors(const struct emu_chip *chip, struct f407emu_motors *out)
 {
     const struct gpio *d = &chip->gpio[3];
+    bool compare_set = false;
     for (unsigned i = 0; i < 4; i++) {
         const struct tim *t = tim_const(chip, board_motors[i].timer_no);
         const struct gpio *g = &chip->gpio[board_motors[i].port - 'A'];
@@ -404,8 +417,17 @@ void emu_chip_motors(const struct emu_chip *chip, struct f407emu_motors *out)
             duty = tim_pwm_duty(t, board_motors[i].ch);
         }
         out->duty[i] = gpio_pin_level(d, board_motors[i].dir_pin) ? -duty : duty;
+        compare_set = compare_set || tim_compare_set(t, board_motors[i].ch);
     }
-    out->enable = gpio_pin_output(d, BOARD_ENABLE_PIN) && gpio_pin_level(d, BOARD_ENABLE_PIN);
+    out->compare_set = compare_set;
+    out->enable_edges = chip->enable_edges;
+    out->enable_pin = gpio_pin_output(d, BOARD_ENABLE_PIN) && gpio_pin_level(d, BOARD_ENABLE_PIN);
+    /* The monostable is the board's, not the chip's: a chip reset leaves it
+     * running out its time. */
+    const uint64_t hold = chip->opt.enable_hold_ps;
+    out->enable = hold == 0u
+                      ? out->enable_pin
+                      : chip->enable_triggered && chip_now(chip) - chip->enable_trigger_ps < hold;
     out->pwm_running =
         tim_counting_outputs(tim_const(chip, 9)) && tim_counting_outputs(tim_const(chip, 12));
 }

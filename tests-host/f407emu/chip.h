@@ -208,6 +208,10 @@ struct emu_chip {
     struct syscfg syscfg;
     struct dbgmcu dbg;
     struct chip_encoder enc[CHIP_NENC];
+    /* The driver board's enable monostable: the last rising edge of PD4. */
+    bool enable_triggered;
+    uint32_t enable_edges;
+    uint64_t enable_trigger_ps;
     struct emu_periph blocks[CHIP_MAXBLOCK];
     struct chip_block *block_of[CHIP_MAXBLOCK];
     size_t nblocks;
@@ -232,6 +236,8 @@ void chip_advance_all(struct emu_chip *chip, uint64_t now_ps);
 bool chip_frozen(const struct emu_chip *chip, bool apb2, uint32_t bit);
 /** The timer TIM @p no, or NULL when the chip models none of that number. */
 struct tim *chip_tim(struct emu_chip *chip, unsigned no);
+/** Pins @p rose of port @p port (0 = A) went high: the board's wiring takes its edges. */
+void chip_board_pins_rose(struct emu_chip *chip, unsigned port, uint16_t rose);
 /** RCC set the reset bits @p bits of the blocks on @p bus (enum chip_clk_bus): reset them. */
 void chip_block_reset_from_rcc(struct emu_chip *chip, unsigned bus, uint32_t bits);
 
@@ -272,6 +278,8 @@ void tim_init(struct tim *t, unsigned no);
 void tim_input(struct tim *t, unsigned ch, bool level);
 /** The duty 0..1 of output channel @p ch in PWM mode 1 (0 when it drives no PWM). */
 float tim_pwm_duty(const struct tim *t, unsigned ch);
+/** Whether output channel @p ch's compare, preload or active, is not zero. */
+bool tim_compare_set(const struct tim *t, unsigned ch);
 /** Whether @p t counts with every output channel enabled (and MOE on TIM1/8). */
 bool tim_counting_outputs(const struct tim *t);
 

@@ -14,6 +14,7 @@ void f407emu_options_default(struct f407emu_options *opt)
 {
     opt->hse_hz = 8000000u;
     opt->lsi_hz = 32000u;
+    opt->enable_hold_ps = F407EMU_ENABLE_HOLD_PS;
     opt->trace_access = false;
 }
 

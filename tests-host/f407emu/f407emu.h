@@ -19,6 +19,8 @@
 #include <stdint.h>
 
 #define F407EMU_PS_PER_S 1000000000000ull
+/** The driver board's enable monostable, nominal (docs/board.md): 1.5 ms. */
+#define F407EMU_ENABLE_HOLD_PS 1500000000ull
 
 struct f407emu;
 
@@ -26,6 +28,10 @@ struct f407emu_options {
     uint32_t hse_hz;   /**< the crystal: 8000000; 0 = it never starts (hse-fail) */
     uint32_t lsi_hz;   /**< the watchdog's LSI, 17000..47000 (default 32000) */
     bool trace_access; /**< print every peripheral access to stderr (debugging) */
+    /** The driver board's enable: a retriggerable monostable on PD4's rising
+     * edges (docs/board.md), on for this long after each; 0 = PD4's level
+     * itself (the static enable the board had before). Default 1.5 ms. */
+    uint64_t enable_hold_ps;
 };
 
 void f407emu_options_default(struct f407emu_options *opt);
@@ -96,9 +102,13 @@ void f407emu_encoder_move(struct f407emu *emu, unsigned timer_no, int32_t edges,
 
 /** The four motor outputs as the power stage sees them (docs/board.md). */
 struct f407emu_motors {
-    float duty[4];    /**< compare / (ARR + 1), signed by the direction pin (high: negative) */
-    bool enable;      /**< PD4 driven high as an output */
-    bool pwm_running; /**< TIM9 and TIM12 counting with their outputs enabled */
+    float duty[4];         /**< compare / (ARR + 1), signed by the direction pin (high: negative) */
+    bool enable;           /**< the drivers' effective enable: the monostable's output, which a
+                                rising edge of PD4 (an output) retriggers (enable_hold_ps) */
+    bool enable_pin;       /**< PD4 driven high as an output */
+    uint32_t enable_edges; /**< PD4's rising edges (as an output) since power-on */
+    bool compare_set;      /**< a PWM compare (preload or active) of the four is not zero */
+    bool pwm_running;      /**< TIM9 and TIM12 counting with their outputs enabled */
 };
 void f407emu_motors(const struct f407emu *emu, struct f407emu_motors *out);
 

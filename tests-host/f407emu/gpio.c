@@ -89,6 +89,9 @@ void gpio_update(struct gpio *g)
     }
     const uint16_t changed = (uint16_t)(level ^ g->level);
     g->level = level;
+    if ((changed & level) != 0u) {
+        chip_board_pins_rose(chip, g->port, (uint16_t)(changed & level));
+    }
     for (unsigned pin = 0; pin < 16u; pin++) {
         if ((changed & (1u << pin)) != 0u && syscfg_exti_port(&chip->syscfg, pin) == g->port) {
             exti_line_edge(&chip->exti, pin, (level & (1u << pin)) != 0u);

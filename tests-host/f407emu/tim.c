@@ -340,6 +340,11 @@ float tim_pwm_duty(const struct tim *t, unsigned ch)
     return (float)(ccxp(t, ch) ? 1.0 - duty : duty);
 }
 
+bool tim_compare_set(const struct tim *t, unsigned ch)
+{
+    return t != NULL && ch < t->channels && (t->ccr[ch] != 0u || t->ccr_active[ch] != 0u);
+}
+
 bool tim_counting_outputs(const struct tim *t)
 {
     if (t == NULL || (t->cr1 & TIM_CR1_CEN) == 0u) {

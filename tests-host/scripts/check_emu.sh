@@ -5,7 +5,10 @@
 #  - closed loop: the circle and the ellipse against `omnicaster sim` on the
 #    same run (rms within 2 %), each log replayed bit for bit;
 #  - every board injection (estop-pulse, tick-stall, hse-fail, rx-flood, halt),
-#    with what the board must do at its pins;
+#    with what the board must do at its pins (the drivers' enable is the driver
+#    board's monostable, retriggered by the tick's pulses on PD4);
+#  - a HIL session (HIL_START, HIL_SAMPLEs over USART3, 50 ms host latency):
+#    the power stage held off, no watchdog reset;
 #  - a watchdog reset, reported at the next boot; a stack overflow caught by
 #    the MPU guard (MemManage) in the F407 crash-test image and reported at the
 #    next boot; a wrong register write failing the run with its name and PC.
@@ -150,6 +153,14 @@ if [ "$(field fault "$out")" = watchdog-reset ] && [ "$(field resets "$out")" = 
 else
     bad "tick-stall: $out"
 fi
+# The dynamic enable: no tick, no pulse, so the driver board's monostable drops
+# the drivers within its 1.5 ms, long before the watchdog's reset.
+eoff=$(field enable_off_ms "$out")
+if [ -n "$eoff" ] && awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
+    ok "tick-stall: the drivers' enable (the monostable) off ${eoff} ms after the stall"
+else
+    bad "tick-stall: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
+fi
 out=$("$bin" replay "$tmp/inject.oclog" --check 2>&1)
 if echo "$out" | grep -q " mismatches=0" && echo "$out" | grep -q "boots=1"; then
     ok "tick-stall: the log across the reset replays: $out"
@@ -190,10 +201,30 @@ fi
 # A debugger halt of 50 ms.
 out=$(run_inject halt@0.5 1.5)
 echo "check_emu: halt: $out"
-if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ]; then
-    ok "halt: no watchdog reset while halted (DBGMCU freeze), motors_off_ms=$(field motors_off_ms "$out")"
+eoff=$(field enable_off_ms "$out")
+if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ] && [ -n "$eoff" ] &&
+    awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
+    ok "halt: no watchdog reset while halted (DBGMCU freeze); the drivers' enable off ${eoff} ms after the halt (the monostable, no more pulses)"
 else
-    bad "halt: $out"
+    bad "halt: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
+fi
+
+# ---- HIL mode on the emulated board: the power stage held off ----------------
+# HIL_START and HIL_SAMPLEs over USART3, 50 ms of host latency on every frame
+# (a USB-serial adapter's): the steps compute duties (max_duty), but the board
+# never pulses the enable, every compare stays zero, and the watchdog waits.
+out=$("$bin" hil --emulate "$elf" --samples yes --velocity 0,0.3,0 --duration 0.04 \
+    --host-latency-ms 50 --out "$tmp/samples.oclog" 2>&1)
+echo "check_emu: HIL session: $out"
+md=$(field max_duty "$out")
+if [ "$(field steps "$out")" = 40 ] && [ "$(field resets "$out")" = 0 ] &&
+    [ "$(field hil_enable_edges "$out")" = 0 ] && [ "$(field hil_enable_on "$out")" = 0 ] &&
+    [ "$(field hil_compare_on "$out")" = 0 ] && [ "${out#*hil_pin_checks=}" != "$out" ] &&
+    [ "$(field hil_pin_checks "$out")" -gt 40 ] && [ -n "$md" ] &&
+    awk -v d="$md" 'BEGIN { exit !(d > 0) }'; then
+    ok "HIL session, 50 ms host latency: 40 samples, no reset, max_duty=$md computed, the enable never pulsed and every compare zero at $(field hil_pin_checks "$out") checks"
+else
+    bad "HIL session: $out"
 fi
 
 # A host whose frames come 150 ms late, but every 20 ms: the board homes and
@@ -222,5 +253,7 @@ expect_bad "--lsi-hz out of range" "17000 to 47000" "$bin" hil --emulate "$elf" 
 expect_bad "info --lsi-hz out of range" "17000 to 47000" "$bin" info --emulate "$elf" --lsi-hz 5
 expect_bad "--profile on QEMU" "need --emulate" "$bin" hil --qemu "$elf" --trajectory circle \
     --profile "$tmp/p" --out "$tmp/x.oclog"
+expect_bad "--samples on QEMU" "needs --emulate" "$bin" hil --qemu "$elf" --trajectory circle \
+    --samples yes --out "$tmp/x.oclog"
 
 finish "check_emu: all $lib_checks checks passed"
