@@ -59,14 +59,21 @@ bool app_init(struct app *app, uint32_t rate_hz, uint8_t board_id, uint32_t rese
     if ((reset_cause & HAL_RESET_WATCHDOG) != 0u) {
         faults |= APP_FAULT_WATCHDOG;
     }
+    /* The record is kept across resets until a CLEAR_FAULT: so are its faults. */
     if (crash != NULL) {
-        faults |= APP_FAULT_PREV_CRASH;
+        faults |= (crash->kinds & HAL_FAULT_EXCEPTION) != 0u ? APP_FAULT_PREV_CRASH : 0u;
+        faults |= (crash->kinds & HAL_FAULT_WATCHDOG) != 0u ? APP_FAULT_WATCHDOG : 0u;
         app->fault_report = (struct proto_fault_report){
-            crash->boot_count, crash->fault_count, crash->exception, crash->r0,    crash->r1,
-            crash->r2,         crash->r3,          crash->r12,       crash->lr,    crash->pc,
-            crash->xpsr,       crash->cfsr,        crash->hfsr,      crash->mmfar, crash->bfar};
+            crash->boot_count, crash->fault_count,  crash->exception, crash->r0,
+            crash->r1,         crash->r2,           crash->r3,        crash->r12,
+            crash->lr,         crash->pc,           crash->xpsr,      crash->cfsr,
+            crash->hfsr,       crash->mmfar,        crash->bfar,      crash->kind,
+            crash->kinds,      crash->crashed_boot, crash->tick_step, crash->tick_mode,
+            crash->main_stage};
         app->fault_report_pending = true;
     }
+    app->crumbs = hal_breadcrumbs();
+    app->crumbs->main_stage = APP_STAGE_INIT;
     app->faults = faults;
     hal_tick_attach(control_tick, app);
     return true;
@@ -152,6 +159,7 @@ void app_control_tick(struct app *app)
             app->command_set = true;
             if (kind == CTL_CMD_CLEAR_FAULT) {
                 faults &= ~(APP_FAULTS_NO_MOTION & ~APP_FAULT_CTL);
+                hal_fault_record_clear(); /* the evidence goes with the interlock */
                 /* The loop is closed now (the clear released the latch): the
                  * e-stop this step saw was the latch's, not the input's. */
                 if (!hil_estop) {
@@ -200,7 +208,11 @@ void app_control_tick(struct app *app)
     if (app->hil) {
         app->hil_output_ready = true;
     }
-    app->tick_count = app->tick_count + 1u;
+    const uint32_t tick = app->tick_count;
+    /* Where this tick was, for a watchdog reset's record. */
+    app->crumbs->tick_step = tick;
+    app->crumbs->tick_mode = out->mode;
+    app->tick_count = tick + 1u;
 }
 
 /* ---- The main loop ----------------------------------------------------- */
@@ -413,7 +425,7 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
             return;
         }
         send_info(app);
-        if ((app->faults & APP_FAULT_PREV_CRASH) != 0u) {
+        if ((app->faults & (APP_FAULT_PREV_CRASH | APP_FAULT_WATCHDOG)) != 0u) {
             app->fault_report_pending = true; /* repeated until cleared */
         }
         return;
@@ -539,11 +551,15 @@ void app_poll(struct app *app)
      * the link delivers between two ticks at any supported rate and baud. */
     uint8_t bytes[64];
     struct proto_frame frame;
+    struct hal_breadcrumbs *crumbs = app->crumbs;
     for (size_t total = 0; total < APP_RX_BYTES_PER_POLL;) {
+        crumbs->main_stage = APP_STAGE_RX;
         const size_t n = hal_link_read(bytes, sizeof(bytes));
         for (size_t i = 0; i < n; i++) {
             if (proto_parser_feed(&app->parser, bytes[i], &frame)) {
+                crumbs->main_stage = APP_STAGE_FRAME;
                 handle_frame(app, &frame);
+                crumbs->main_stage = APP_STAGE_RX;
             }
         }
         if (n < sizeof(bytes)) {
@@ -551,6 +567,7 @@ void app_poll(struct app *app)
         }
         total += n;
     }
+    crumbs->main_stage = APP_STAGE_SEND;
     send_hil_output(app);
     if (app->ack_pending && app->mailbox_done_seq == app->mailbox.seq) {
         app->ack_pending = false;
@@ -575,6 +592,7 @@ void app_poll(struct app *app)
     /* Fed only when the control tick has run since the last feed: a stalled
      * tick or a stalled main loop both end in a watchdog reset. */
     if (tick != app->last_fed_tick) {
+        crumbs->main_stage = APP_STAGE_FEED;
         app->last_fed_tick = tick;
         hal_watchdog_feed();
     }
@@ -585,7 +603,7 @@ void app_main(void)
     struct app *app = app_instance();
     hal_init();
     struct hal_fault_record crash;
-    const bool crashed = hal_fault_record_take(&crash);
+    const bool crashed = hal_fault_record_read(&crash);
     const bool ok = app_init(app, APP_CONTROL_RATE_HZ, hal_board_id(), hal_reset_cause(),
                              hal_board_faults(), crashed ? &crash : NULL);
     const uint32_t period_us = 1000000u / APP_CONTROL_RATE_HZ;
@@ -601,6 +619,7 @@ void app_main(void)
         /* In a HIL session no tick wakes the loop, and the samples come by
          * DMA, which wakes nothing: the loop polls instead of sleeping. */
         if (!app->hil) {
+            app->crumbs->main_stage = APP_STAGE_IDLE;
             hal_idle();
         }
     }

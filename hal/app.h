@@ -53,6 +53,13 @@
  * 100 ms at the fastest LSI (up to 276 ms at the slowest), twice the 50 ms a
  * USB-serial adapter adds between two samples. */
 #define APP_WATCHDOG_HIL_US 100000u
+/** The main loop's stages, as the breadcrumbs have them (hal_breadcrumbs). */
+#define APP_STAGE_INIT  1u /**< init, before the loop */
+#define APP_STAGE_RX    2u /**< reading and parsing link bytes */
+#define APP_STAGE_FRAME 3u /**< handling a frame */
+#define APP_STAGE_SEND  4u /**< HIL output, acks, reports, telemetry, status */
+#define APP_STAGE_FEED  5u /**< the watchdog's feed */
+#define APP_STAGE_IDLE  6u /**< asleep until the next interrupt */
 /** Link bytes parsed per main-loop pass at most. */
 #define APP_RX_BYTES_PER_POLL 512u
 /** Cycle statistics window (ticks); a power of two. */
@@ -73,6 +80,7 @@ struct app {
     float dt_s;
     uint32_t param_hash;
     uint8_t board_id;
+    struct hal_breadcrumbs *crumbs; /**< written by the tick and the main loop as they go */
 
     /* Main loop -> tick: the command mailbox, under hal_lock_tick(). */
     struct ctl_command mailbox; /**< seq counts commands from the link */
@@ -123,7 +131,7 @@ struct app {
     uint8_t ack_type;
     uint8_t ack_frame_seq;
     bool fault_report_pending;
-    struct proto_fault_report fault_report;
+    struct proto_fault_report fault_report; /**< the fault record at init; sent until cleared */
 
     struct ctl_config config; /**< gains change only under hal_lock_tick() */
 };
@@ -135,8 +143,10 @@ struct app *app_instance(void);
  * Set up the controller (default robot, docs/params.md), counters and
  * state at @p rate_hz, and attach the control tick to this instance
  * (hal_tick_attach()). @p board_id goes into PROTO_INFO. @p reset_cause,
- * @p board_faults: HAL_RESET_*, HAL_BOARD_*; @p crash: the fault record of the
- * last boot if it ended in a fault handler (hal_fault_record_take()), else NULL.
+ * @p board_faults: HAL_RESET_*, HAL_BOARD_*; @p crash: the fault record while
+ * one is held (hal_fault_record_read(): an exception or a watchdog reset of an
+ * earlier boot, not cleared since), else NULL: APP_FAULT_PREV_CRASH and
+ * APP_FAULT_WATCHDOG come from its kinds, and it is reported until a clear.
  * @return false if the rate is out of range or the parameters do not check.
  * Context: init (before the tick starts).
  */

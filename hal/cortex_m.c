@@ -30,6 +30,32 @@ static struct {
     uint32_t reset_cause;
 } cm = {.tick = tick_none};
 
+/* A watchdog reset ended the last boot: its record, from the breadcrumbs that
+ * boot left (the reset handler has kept the record valid and counted this
+ * boot). Then this boot's breadcrumbs start afresh. */
+static void record_watchdog(uint32_t reset_cause)
+{
+    struct fault_record *r = &fault_record_noinit;
+    struct hal_fault_record *f = &r->fault;
+    if ((reset_cause & HAL_RESET_WATCHDOG) != 0u) {
+        const uint32_t boot = f->boot_count;
+        const uint32_t faults = f->fault_count + 1u;
+        const uint32_t kinds = f->kinds | HAL_FAULT_WATCHDOG;
+        *f = (struct hal_fault_record){0};
+        f->boot_count = boot;
+        f->fault_count = faults;
+        f->kind = HAL_FAULT_WATCHDOG;
+        f->kinds = kinds;
+        f->crashed_boot = boot - 1u;
+        fault_record_crumbs(f);
+        r->held = 1u;
+        r->check = fault_record_check(r);
+    }
+    breadcrumbs_noinit.tick_step = 0u;
+    breadcrumbs_noinit.tick_mode = HAL_CRUMB_NO_TICK;
+    breadcrumbs_noinit.main_stage = 0u;
+}
+
 void cortex_m_init(const struct cortex_m_board *board, const struct rcc_clocks *clocks,
                    uint32_t reset_cause)
 {
@@ -47,6 +73,7 @@ void cortex_m_init(const struct cortex_m_board *board, const struct rcc_clocks *
     SCB->CCR |= SCB_CCR_DIV_0_TRP;
     /* An overflow faults in the 1 KiB guard below the stack (linker script). */
     cortex_mpu_guard(0u, (uint32_t)(uintptr_t)_stack_guard, 10u);
+    record_watchdog(reset_cause);
     cortex_m_boot_hook(fault_record_noinit.fault.boot_count);
 }
 
@@ -133,14 +160,28 @@ uint32_t hal_boot_count(void)
     return fault_record_noinit.fault.boot_count;
 }
 
-bool hal_fault_record_take(struct hal_fault_record *out)
+bool hal_fault_record_read(struct hal_fault_record *out)
 {
-    struct fault_record *r = &fault_record_noinit;
-    if (r->magic != FAULT_RECORD_MAGIC || r->check != fault_record_check(r) || r->pending == 0u) {
+    const struct fault_record *r = &fault_record_noinit;
+    if (r->magic != FAULT_RECORD_MAGIC || r->check != fault_record_check(r) || r->held == 0u) {
         return false;
     }
     *out = r->fault;
-    r->pending = 0u;
-    r->check = fault_record_check(r);
     return true;
+}
+
+void hal_fault_record_clear(void)
+{
+    struct fault_record *r = &fault_record_noinit;
+    if (r->magic != FAULT_RECORD_MAGIC || r->check != fault_record_check(r)) {
+        return; /* nothing valid to clear: the reset handler starts it afresh */
+    }
+    r->held = 0u;
+    r->fault.kinds = 0u;
+    r->check = fault_record_check(r);
+}
+
+struct hal_breadcrumbs *hal_breadcrumbs(void)
+{
+    return &breadcrumbs_noinit;
 }

@@ -39,13 +39,41 @@
 /** The control tick's handler: runs in the tick's interrupt with the @p ctx it was given. */
 typedef void (*hal_tick_fn)(void *ctx);
 
-/** What a fault handler recorded before the reset that ended its boot (hal_fault_record_take()). */
+/** What ended a boot (hal_fault_record's kind, and bits of kinds). */
+#define HAL_FAULT_EXCEPTION 1u /**< a fault handler (startup/fault.c) */
+#define HAL_FAULT_WATCHDOG  2u /**< a watchdog reset, recorded at the next boot */
+
+/**
+ * Where the tick and the main loop were, written cheaply as they go (two
+ * words a tick, one a main-loop stage) into memory that survives a reset, so
+ * that a watchdog reset can say where the board hung. Each boot starts them
+ * afresh (HAL_CRUMB_NO_TICK, step 0, stage 0) once the record has taken them.
+ */
+struct hal_breadcrumbs {
+    volatile uint32_t tick_step; /**< the last tick's count (app tick_count before it) */
+    volatile uint8_t tick_mode;  /**< the last tick's controller mode (HAL_CRUMB_NO_TICK: none) */
+    volatile uint8_t main_stage; /**< the main loop's last stage (APP_STAGE_*) */
+    uint8_t reserved[2];
+};
+#define HAL_CRUMB_NO_TICK 0xFFu
+
+/**
+ * The fault record: what ended a boot, kept across any number of resets
+ * until hal_fault_record_clear() (hal_fault_record_read()).
+ */
 struct hal_fault_record {
-    uint32_t boot_count;  /**< hal_boot_count() when taken: the boot after the fault's */
-    uint32_t fault_count; /**< faults recorded since power-on */
-    uint32_t exception;   /**< exception number: 3 HardFault, 4 MemManage, 5 BusFault, ... */
+    uint32_t boot_count;  /**< hal_boot_count() when read: this boot */
+    uint32_t fault_count; /**< faults (exceptions and watchdog resets) recorded since power-on */
+    uint32_t exception;   /**< exception number: 3 HardFault, 4 MemManage, 5 BusFault, ...; 0 for
+                               a watchdog reset */
     uint32_t r0, r1, r2, r3, r12, lr, pc, xpsr; /**< the registers stacked at the fault */
     uint32_t cfsr, hfsr, mmfar, bfar;           /**< fault status and address registers */
+    uint32_t kind;                              /**< HAL_FAULT_* of the newest fault recorded */
+    uint32_t kinds;        /**< HAL_FAULT_* bits of every fault since the last clear */
+    uint32_t crashed_boot; /**< the boot (hal_boot_count()) the newest fault ended */
+    uint32_t tick_step;    /**< its breadcrumbs at the fault: the last tick's count, */
+    uint32_t tick_mode;    /**< its mode (HAL_CRUMB_NO_TICK: no tick had run), */
+    uint32_t main_stage;   /**< the main loop's last stage */
 };
 
 /**
@@ -176,11 +204,17 @@ uint32_t hal_stack_free_bytes(void);
 uint32_t hal_boot_count(void);
 
 /**
- * Take the fault record the last boot left, once: true and @p out filled
- * when that boot ended in a fault handler and its record was not taken
- * before (it is marked taken), else false. Context: init.
+ * Read the fault record: true and @p out filled while a fault (an exception,
+ * or a watchdog reset) is recorded and not cleared, however many resets came
+ * since; the record stays. Context: init, main.
  */
-bool hal_fault_record_take(struct hal_fault_record *out);
+bool hal_fault_record_read(struct hal_fault_record *out);
+
+/** Forget the fault record (a CLEAR_FAULT was taken). Context: tick. */
+void hal_fault_record_clear(void);
+
+/** The breadcrumbs, for the tick and the main loop to write. Context: init. */
+struct hal_breadcrumbs *hal_breadcrumbs(void);
 
 /**
  * Mask the control tick (and everything less urgent) for a short copy of

@@ -247,6 +247,12 @@ static void io_fault_report(struct io *io, struct proto_fault_report *m)
     m->hfsr = regs[9];
     m->mmfar = regs[10];
     m->bfar = regs[11];
+    io_u32(io, &m->kind);
+    io_u32(io, &m->kinds);
+    io_u32(io, &m->crashed_boot);
+    io_u32(io, &m->tick_step);
+    io_u32(io, &m->tick_mode);
+    io_u32(io, &m->main_stage);
 }
 
 static void io_info(struct io *io, struct proto_info *m)

@@ -155,8 +155,14 @@ struct proto_fault_report {
     uint32_t exception;
     uint32_t r0, r1, r2, r3, r12, lr, pc, xpsr;
     uint32_t cfsr, hfsr, mmfar, bfar;
+    uint32_t kind;         /**< HAL_FAULT_*: 1 exception, 2 watchdog reset (the newest fault) */
+    uint32_t kinds;        /**< HAL_FAULT_* bits of every fault since the last CLEAR_FAULT */
+    uint32_t crashed_boot; /**< the boot the newest fault ended */
+    uint32_t tick_step;    /**< that boot's last tick: its count, */
+    uint32_t tick_mode;    /**< its controller mode (0xFF: no tick had run), */
+    uint32_t main_stage;   /**< and the main loop's last stage (APP_STAGE_*) */
 };
-#define PROTO_FAULT_REPORT_LEN 60u
+#define PROTO_FAULT_REPORT_LEN 84u
 
 struct proto_info {
     uint8_t protocol_version;

@@ -10,6 +10,7 @@
 #include "startup.h"
 
 __attribute__((section(".noinit"))) struct fault_record fault_record_noinit;
+__attribute__((section(".noinit"))) struct hal_breadcrumbs breadcrumbs_noinit;
 
 extern uint32_t _stack_bottom[], _stack_top[]; /* linker script */
 
@@ -25,8 +26,12 @@ void startup_fault(const uint32_t *frame, uint32_t exception)
         f->fault_count = 0u;
     }
     f->fault_count++;
-    r->pending = 1u;
+    r->held = 1u;
     f->exception = exception;
+    f->kind = HAL_FAULT_EXCEPTION;
+    f->kinds |= HAL_FAULT_EXCEPTION;
+    f->crashed_boot = f->boot_count; /* this boot; the reset handler counts the next */
+    fault_record_crumbs(f);
     /* The frame pointer itself may be bad (a stack overflow): only read it
      * when it lies in the stack above the guard. */
     const uintptr_t fp = (uintptr_t)frame;

@@ -179,12 +179,26 @@ uint32_t hal_boot_count(void)
     return fake_hal.boot_count;
 }
 
-bool hal_fault_record_take(struct hal_fault_record *out)
+bool hal_fault_record_read(struct hal_fault_record *out)
 {
-    /* Its one caller, app_main(), does not run on the host: the tests give
-     * app_init() the record themselves. */
-    (void)out;
-    return false;
+    /* app_main() does not run on the host: the tests give app_init() the
+     * record themselves, and read it back here to see it kept. */
+    if (!fake_hal.record_held) {
+        return false;
+    }
+    *out = fake_hal.record;
+    return true;
+}
+
+void hal_fault_record_clear(void)
+{
+    fake_hal.record_held = false;
+    fake_hal.record_clears++;
+}
+
+struct hal_breadcrumbs *hal_breadcrumbs(void)
+{
+    return &fake_hal.crumbs;
 }
 
 uint32_t hal_lock_tick(void)

@@ -49,7 +49,11 @@ struct fake_hal {
     unsigned triggers;
     hal_tick_fn tick; /**< hal_tick_attach(): hal_tick_trigger() runs it at once */
     void *tick_ctx;
-    uint32_t boot_count; /**< hal_boot_count() */
+    uint32_t boot_count;            /**< hal_boot_count() */
+    struct hal_fault_record record; /**< hal_fault_record_read() while record_held */
+    bool record_held;
+    unsigned record_clears;        /**< hal_fault_record_clear() calls */
+    struct hal_breadcrumbs crumbs; /**< hal_breadcrumbs() */
 };
 
 extern struct fake_hal fake_hal;

@@ -336,6 +336,31 @@ static void cycle_statistics_come_from_the_cycle_counter(void **state)
     assert_int_equal(app->cycles_mean, 500);
 }
 
+/* The one FAULT_REPORT the board sent since the last look. */
+static struct proto_fault_report one_fault_report(void)
+{
+    struct proto_frame f;
+    assert_int_equal(board_frames(PROTO_FAULT_REPORT, &f), 1);
+    struct proto_fault_report r;
+    assert_true(proto_unpack_fault_report(&f, &r));
+    return r;
+}
+
+/* With a fault record held: motion refused, the report sent again on
+ * GET_INFO, then a CLEAR_FAULT taken. */
+static void refused_reported_again_then_cleared(void)
+{
+    send_command(CTL_CMD_HOME);
+    run(2);
+    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_REFUSED);
+    host_send(PROTO_GET_INFO, NULL, 0);
+    run(1);
+    assert_int_equal(board_frames(PROTO_FAULT_REPORT, NULL), 1);
+    host_send(PROTO_CLEAR_FAULT, NULL, 0);
+    run(2);
+    assert_int_equal(last_ack(PROTO_CLEAR_FAULT), PROTO_OK);
+}
+
 static void a_crashed_boot_is_reported_and_blocks_motion_until_cleared(void **state)
 {
     (void)state;
@@ -353,35 +378,87 @@ static void a_crashed_boot_is_reported_and_blocks_motion_until_cleared(void **st
         .xpsr = 0x21000000u,
         .cfsr = 0x00020000u,
         .hfsr = 0x40000000u,
+        .kind = HAL_FAULT_EXCEPTION,
+        .kinds = HAL_FAULT_EXCEPTION,
+        .crashed_boot = 6,
+        .tick_step = 1234,
+        .tick_mode = CTL_MODE_HOLD,
+        .main_stage = APP_STAGE_FRAME,
     };
-    const struct proto_fault_report report = {
-        7,           1,           3,           1,           2,           3, 4, 5,
-        0x08001235u, 0x08001234u, 0x21000000u, 0x00020000u, 0x40000000u, 0, 0};
+    const struct proto_fault_report report = {7,
+                                              1,
+                                              3,
+                                              1,
+                                              2,
+                                              3,
+                                              4,
+                                              5,
+                                              0x08001235u,
+                                              0x08001234u,
+                                              0x21000000u,
+                                              0x00020000u,
+                                              0x40000000u,
+                                              0,
+                                              0,
+                                              HAL_FAULT_EXCEPTION,
+                                              HAL_FAULT_EXCEPTION,
+                                              6,
+                                              1234,
+                                              CTL_MODE_HOLD,
+                                              APP_STAGE_FRAME};
     fake_hal_reset();
     assert_true(app_init(app, 1000, 0, HAL_RESET_SOFTWARE, HAL_BOARD_CLOCK_HSI, &crash));
     tx_pos = 0;
     run(1);
-    struct proto_frame f;
-    assert_int_equal(board_frames(PROTO_FAULT_REPORT, &f), 1);
-    struct proto_fault_report r;
-    assert_true(proto_unpack_fault_report(&f, &r));
+    const struct proto_fault_report r = one_fault_report();
     assert_memory_equal(&r, &report, sizeof(r));
     assert_true((app->faults & APP_FAULT_PREV_CRASH) != 0u);
     assert_true((app->faults & APP_FAULT_CLOCK) != 0u);
-    send_command(CTL_CMD_HOME);
-    run(2);
-    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_REFUSED);
-    /* Asked again, it is sent again. */
+    assert_int_equal(fake_hal.record_clears, 0);
+    refused_reported_again_then_cleared();
+    assert_int_equal(app->faults, APP_FAULT_CLOCK); /* the clock warning stays */
+    assert_int_equal(fake_hal.record_clears, 1);    /* the record goes with the interlock */
     host_send(PROTO_GET_INFO, NULL, 0);
     run(1);
-    assert_int_equal(board_frames(PROTO_FAULT_REPORT, NULL), 1);
-    host_send(PROTO_CLEAR_FAULT, NULL, 0);
-    run(2);
-    assert_int_equal(last_ack(PROTO_CLEAR_FAULT), PROTO_OK);
-    assert_int_equal(app->faults, APP_FAULT_CLOCK); /* the clock warning stays */
+    assert_int_equal(board_frames(PROTO_FAULT_REPORT, NULL), 0);
     send_command(CTL_CMD_HOME);
     run(2);
     assert_int_equal(last_ack(PROTO_COMMAND), PROTO_OK);
+}
+
+/* A watchdog reset's record, kept by the board across a later pin reset:
+ * the boot after that one still refuses motion and reports it, naming the
+ * boot that hung and where; only a CLEAR_FAULT ends it. The tick and the
+ * main loop leave their breadcrumbs as they go. */
+static void a_kept_watchdog_record_refuses_motion_after_a_pin_reset_until_cleared(void **state)
+{
+    (void)state;
+    const struct hal_fault_record wd = {.boot_count = 9,
+                                        .fault_count = 2,
+                                        .kind = HAL_FAULT_WATCHDOG,
+                                        .kinds = HAL_FAULT_WATCHDOG | HAL_FAULT_EXCEPTION,
+                                        .crashed_boot = 7,
+                                        .tick_step = 4321,
+                                        .tick_mode = CTL_MODE_VELOCITY,
+                                        .main_stage = APP_STAGE_SEND};
+    fake_hal_reset();
+    assert_true(app_init(app, 1000, 0, HAL_RESET_PIN, 0, &wd));
+    assert_int_equal(app->faults, APP_FAULT_WATCHDOG | APP_FAULT_PREV_CRASH);
+    assert_int_equal(fake_hal.crumbs.main_stage, APP_STAGE_INIT);
+    tx_pos = 0;
+    run(3);
+    assert_int_equal(fake_hal.crumbs.tick_step, 2); /* the third tick's count before it */
+    assert_int_equal(fake_hal.crumbs.tick_mode, CTL_MODE_IDLE);
+    assert_int_equal(fake_hal.crumbs.main_stage, APP_STAGE_FEED);
+    const struct proto_fault_report r = one_fault_report();
+    assert_int_equal(r.kind, HAL_FAULT_WATCHDOG);
+    assert_int_equal(r.crashed_boot, 7);
+    assert_int_equal(r.tick_step, 4321);
+    assert_int_equal(r.tick_mode, CTL_MODE_VELOCITY);
+    assert_int_equal(r.main_stage, APP_STAGE_SEND);
+    refused_reported_again_then_cleared();
+    assert_int_equal(app->faults, 0);
+    assert_int_equal(fake_hal.record_clears, 1);
 }
 
 static void a_full_transmit_ring_drops_whole_frames_and_counts_them(void **state)
@@ -594,6 +671,8 @@ int main(void)
         cmocka_unit_test_setup(watchdog_is_fed_only_when_the_tick_has_run, setup),
         cmocka_unit_test_setup(cycle_statistics_come_from_the_cycle_counter, setup),
         cmocka_unit_test_setup(a_crashed_boot_is_reported_and_blocks_motion_until_cleared, setup),
+        cmocka_unit_test_setup(
+            a_kept_watchdog_record_refuses_motion_after_a_pin_reset_until_cleared, setup),
         cmocka_unit_test_setup(a_full_transmit_ring_drops_whole_frames_and_counts_them, setup),
         cmocka_unit_test_setup(info_reports_rate_board_and_parameter_hash, setup),
         cmocka_unit_test_setup(each_hil_sample_runs_exactly_one_step_and_gets_its_output, setup),

@@ -177,7 +177,8 @@ static void messages_round_trip_and_wrong_lengths_are_refused(void **state)
     assert_memory_equal(&t, &t2, sizeof(t));
     assert_int_equal(f.payload[0], 0xEF); /* little-endian on the wire */
 
-    const struct proto_fault_report r = {2, 1, 3, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21};
+    const struct proto_fault_report r = {2,  1,  3,  10, 11, 12, 13, 14,  15, 16, 17,
+                                         18, 19, 20, 21, 2,  3,  1,  999, 3,  5};
     f.len = (uint8_t)proto_pack_fault_report(&r, f.payload);
     assert_int_equal(f.len, PROTO_FAULT_REPORT_LEN);
     struct proto_fault_report r2;

@@ -247,6 +247,11 @@ int cmd_hil(int argc, char **argv)
         status = CLI_BAD_INPUT;
     }
     struct hil_emu_events events = emu.events;
+    struct proto_fault_report report;
+    memset(&report, 0, sizeof(report));
+    if (link.have_fault_report) {
+        report = link.fault_report;
+    }
     struct f407emu_stats emu_stats;
     memset(&emu_stats, 0, sizeof(emu_stats));
     if (emu.emu != NULL) {
@@ -265,7 +270,7 @@ int cmd_hil(int argc, char **argv)
     if (status != CLI_OK) {
         return status;
     }
-    char extra[400];
+    char extra[600];
     if (samples) {
         /* HIL mode on the emulated board: what its power stage did meanwhile. */
         snprintf(extra, sizeof(extra),
@@ -293,6 +298,16 @@ int cmd_hil(int argc, char **argv)
                 events.motors_on_again_ms, (unsigned)events.resets, (unsigned)events.ticks_missing,
                 (unsigned)events.app_faults_end, sim_fault_name(res.faults),
                 (unsigned)emu_stats.uart_rx_overruns, (unsigned)emu_stats.uart_rx_dropped);
+            n = (int)strlen(extra);
+            if (report.kind != 0u && n < (int)sizeof(extra)) {
+                /* The fault record the board reported after a reset. */
+                snprintf(extra + n, sizeof(extra) - (size_t)n,
+                         " report_kind=%u report_crashed_boot=%u report_tick_step=%u "
+                         "report_tick_mode=%u report_main_stage=%u",
+                         (unsigned)report.kind, (unsigned)report.crashed_boot,
+                         (unsigned)report.tick_step, (unsigned)report.tick_mode,
+                         (unsigned)report.main_stage);
+            }
         }
     } else {
         const double mean = run.step > 1 ? run.insns_sum / (double)(run.step - 1) : 0.0;

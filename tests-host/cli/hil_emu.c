@@ -34,7 +34,6 @@ _Static_assert(offsetof(struct ctl_inputs, command) == LAYOUT_CTL_INPUTS_COMMAND
 
 /* The board's wiring (docs/board.md): joint k's encoder on TIMx, the tick on TIM7. */
 static const unsigned encoder_timer[6] = {1u, 8u, 2u, 3u, 4u, 5u};
-#define TICK_IRQ 55u /* TIM7 */
 
 /* The tick's new compares take effect at the PWM timers' next update (their
  * preload, one 20 kHz period at most): the power stage's duties for the
@@ -280,8 +279,8 @@ static int take_reset(struct hil_emu *e)
         e->events.reset_ms = ms_since_injection(e);
     }
     /* The stall was the old boot's; the new one takes its tick again. */
-    f407emu_irq_block(e->emu, TICK_IRQ, false);
-    f407emu_watch_irq(e->emu, TICK_IRQ);
+    f407emu_irq_block(e->emu, HIL_EMU_TICK_IRQ, false);
+    f407emu_watch_irq(e->emu, HIL_EMU_TICK_IRQ);
     /* The controller restarts at its boot: the replay must restart it too,
      * from the counts app_init() read, which the first tick's entry still
      * finds in app_storage (take_boot_counts). */
@@ -404,7 +403,7 @@ int hil_emu_open(struct hil_emu *e, struct hil_link *link, const char *elf, uint
                  "%s: no app_storage or ctl_telemetry symbol (not the F407 image?)", elf);
         return -1;
     }
-    f407emu_watch_irq(e->emu, TICK_IRQ);
+    f407emu_watch_irq(e->emu, HIL_EMU_TICK_IRQ);
     e->link = link;
     /* Boot until the first control tick has run: the link is set up by then
      * (bytes sent to a USART without its baud are lost, as on a board). */
@@ -627,7 +626,7 @@ static int inject_now(struct hil_emu *e, double t_s)
             return 0;
         }
         case HIL_EMU_INJECT_TICK_STALL:
-            f407emu_irq_block(e->emu, TICK_IRQ, true);
+            f407emu_irq_block(e->emu, HIL_EMU_TICK_IRQ, true);
             return 0;
         case HIL_EMU_INJECT_RX_FLOOD:
             e->flood_end_ps = now + (uint64_t)(HIL_EMU_RX_FLOOD_S * 1e12);

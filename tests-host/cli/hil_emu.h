@@ -31,6 +31,7 @@ enum hil_emu_inject {
     HIL_EMU_INJECT_HALT,        /**< a debugger halts the core for 50 ms */
 };
 
+#define HIL_EMU_TICK_IRQ      55u /**< the control tick's interrupt: TIM7 (docs/board.md) */
 #define HIL_EMU_ESTOP_PULSE_S 0.0003
 #define HIL_EMU_RX_FLOOD_S    1.0
 #define HIL_EMU_HALT_S        0.05

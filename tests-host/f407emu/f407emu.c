@@ -241,6 +241,11 @@ void f407emu_encoder_move(struct f407emu *emu, unsigned timer_no, int32_t edges,
     emu_chip_encoder_move(emu->chip, timer_no, edges, index_after_edges);
 }
 
+void f407emu_pin_reset(struct f407emu *emu)
+{
+    emu->reset_request = true; /* RCC sets PINRSTF at every reset: alone, it is the pin */
+}
+
 void f407emu_motors(const struct f407emu *emu, struct f407emu_motors *out)
 {
     emu_chip_motors(emu->chip, out);

@@ -122,6 +122,13 @@ void f407emu_uart_send(struct f407emu *emu, const uint8_t *data, size_t len);
 /** Take up to @p max bytes that USART3 has transmitted. */
 size_t f407emu_uart_recv(struct f407emu *emu, uint8_t *out, size_t max);
 
+/**
+ * The reset button: NRST pulled low. The next f407emu_run() resets the chip
+ * and the core as a system reset does, with PINRSTF alone in RCC_CSR (SRAM,
+ * so .noinit, survives), and reports F407EMU_STOP_RESET if asked.
+ */
+void f407emu_pin_reset(struct f407emu *emu);
+
 /** A debugger halts (true) or resumes (false) the core; DBGMCU's freeze bits apply. */
 void f407emu_debug_halt(struct f407emu *emu, bool halted);
 

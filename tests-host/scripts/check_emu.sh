@@ -70,6 +70,33 @@ else
     bad "stack overflow on the emulated F407: $out"
 fi
 
+# ---- The fault record: kept across pin resets until a CLEAR_FAULT -------------
+# The crash image's record (MemManage at boot 1) and a watchdog reset's (the
+# first boot's tick stalled): each reported on every GET_INFO of two more
+# boots (the reset button), with its interlock in STATUS, naming the boot
+# that crashed; gone after a CLEAR_FAULT, and after one more reset too.
+check_record() { # what image stall kind fault_bit
+    out=$("$bin" info --emulate "$2" --stall-tick "$3" --pin-resets 2 --clear-fault yes \
+        --status yes 2>&1)
+    reports=$(echo "$out" | grep -c "^fault_report: .* kind=$4 .*crashed_boot=1 ")
+    held=$(echo "$out" | grep "^status:" | head -n 3 | grep -c "app_faults=.*")
+    boots=$(echo "$out" | grep "^info:" | sed -n 's/.* boot_count=\([0-9]*\).*/\1/p' | tr '\n' ' ')
+    faults=$(echo "$out" | grep "^status:" | sed -n 's/.*app_faults=\(0x[0-9a-f]*\).*/\1/p' | tr '\n' ' ')
+    set -- "$1" "$2" "$3" "$4" "$5" $faults
+    fb=$5
+    if [ "$reports" = 3 ] && [ "$held" = 3 ] && [ "$boots" = "2 3 4 4 5 " ] &&
+        [ $(($6 & fb)) -ne 0 ] && [ $(($7 & fb)) -ne 0 ] && [ $(($8 & fb)) -ne 0 ] &&
+        [ $(($9 & fb)) -eq 0 ] && [ $((${10} & fb)) -eq 0 ] &&
+        echo "$out" | grep -q "^clear_fault: result=0" &&
+        [ "$(echo "$out" | grep -c '^fault_report: none')" = 2 ]; then
+        ok "$1: reported at boots 2, 3, 4 (two pin resets) with crashed_boot=1, app_faults $faults; cleared for good"
+    else
+        bad "$1: $out"
+    fi
+}
+check_record "stack overflow record" "$crash" no exception 0x100
+check_record "watchdog record" "$elf" yes watchdog 0x200
+
 # ---- Closed loop against the host simulation ---------------------------------
 # The F407 tick's budget: the controller's 2000 instructions (docs/step-cost.md,
 # held on QEMU by check_pil.sh) plus 300 for what only this board executes in
@@ -160,6 +187,15 @@ if [ -n "$eoff" ] && awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
     ok "tick-stall: the drivers' enable (the monostable) off ${eoff} ms after the stall"
 else
     bad "tick-stall: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
+fi
+# The watchdog's record names where the hung boot was: the velocity mode (3),
+# the last tick's count, the main loop asleep (6) as the tick stopped.
+if [ "$(field report_kind "$out")" = 2 ] && [ "$(field report_crashed_boot "$out")" = 1 ] &&
+    [ "$(field report_tick_mode "$out")" = 3 ] && [ "$(field report_main_stage "$out")" = 6 ] &&
+    [ "$(field report_tick_step "$out")" -gt 400 ]; then
+    ok "tick-stall: the watchdog record: boot 1, mode velocity, tick $(field report_tick_step "$out"), main loop stage 6 (asleep)"
+else
+    bad "tick-stall: the watchdog record: $out"
 fi
 out=$("$bin" replay "$tmp/inject.oclog" --check 2>&1)
 if echo "$out" | grep -q " mismatches=0" && echo "$out" | grep -q "boots=1"; then
