@@ -39,7 +39,9 @@ int cmd_hil(int argc, char **argv)
     struct hil_target target;
     hil_target_default(&target);
     bool icount = true, have_trajectory = false, home_given = false;
-    bool samples = false; /* --emulate in HIL mode: HIL_START and samples over USART3 */
+    bool samples = false;      /* --emulate in HIL mode: HIL_START and samples over USART3 */
+    uint32_t race_insns = 40u; /* estop-race: instructions into hal_motors_write */
+    long enable_hold_us = -1;  /* the driver board's monostable; -1: the model's 1.5 ms */
     const char *emulate_elf = NULL, *profile_path = NULL;
     uint32_t lsi_hz = 0;
     unsigned long host_latency_ms = 0;
@@ -107,7 +109,19 @@ int cmd_hil(int argc, char **argv)
                 !sim_parse_inject(v, &opt)) {
                 return usage_error("--inject takes KIND@SECONDS (encoder-glitch, encoder-stuck, "
                                    "link-loss, estop, motor-stall, nan; with --emulate also "
-                                   "estop-pulse, tick-stall, hse-fail, rx-flood, halt)");
+                                   "estop-pulse, estop-race, tick-stall, hse-fail, rx-flood, "
+                                   "halt)");
+            }
+        } else if (strcmp(o, "--race-insn") == 0 || strcmp(o, "--enable-hold-us") == 0) {
+            char *end = NULL;
+            const unsigned long n = strtoul(v, &end, 10);
+            if (end == v || *end != '\0' || n > 100000ul) {
+                return usage_error("--race-insn and --enable-hold-us take 0 to 100000");
+            }
+            if (strcmp(o, "--race-insn") == 0) {
+                race_insns = (uint32_t)n;
+            } else {
+                enable_hold_us = (long)n;
             }
         } else if (strcmp(o, "--samples") == 0) {
             if (strcmp(v, "yes") != 0 && strcmp(v, "no") != 0) {
@@ -220,6 +234,10 @@ int cmd_hil(int argc, char **argv)
          * emulated board with --samples yes, its pins watched). */
         const bool pins = emulate_elf != NULL && !samples;
         emu.samples = samples;
+        emu.race_insns = race_insns;
+        if (emu.emu != NULL && enable_hold_us >= 0) {
+            f407emu_set_enable_hold(emu.emu, (uint64_t)enable_hold_us * 1000000ull);
+        }
         opt.remote_start = pins ? hil_emu_remote_start : hil_remote_start;
         opt.remote_step = pins ? hil_emu_remote_step : hil_remote_step;
         opt.remote_ctx = &run;

@@ -53,6 +53,7 @@ static const struct {
     {"hse-fail", HIL_EMU_INJECT_HSE_FAIL},
     {"rx-flood", HIL_EMU_INJECT_RX_FLOOD},
     {"halt", HIL_EMU_INJECT_HALT},
+    {"estop-race", HIL_EMU_INJECT_ESTOP_RACE},
 };
 
 bool hil_emu_parse_inject(const char *text, enum hil_emu_inject *kind, double *at_s)
@@ -133,6 +134,17 @@ static bool write_step(struct hil_emu *e, const struct oclog_step *st)
     return oclog_write_step(e->log, &st->sample, &st->output);
 }
 
+/* The race's edge came: the injection's clock starts there (called before
+ * anything is timed from it). */
+static void race_fired(struct hil_emu *e)
+{
+    uint64_t at_ps = 0;
+    if (e->race_armed && f407emu_pin_at_fired(e->emu, &at_ps)) {
+        e->race_armed = false;
+        e->inject_ps = at_ps;
+    }
+}
+
 /* HIL mode: the power stage as the pins have it, counted (the session must
  * never enable it, whatever the steps compute). */
 static void watch_hil_pins(struct hil_emu *e)
@@ -148,6 +160,7 @@ static void watch_hil_pins(struct hil_emu *e)
 /* One control tick has returned: read it as a probe would, log it. */
 static int take_tick(struct hil_emu *e)
 {
+    race_fired(e);
     struct ctl_inputs in;
     struct ctl_outputs out;
     uint32_t app_faults = 0, cycles = 0;
@@ -553,6 +566,7 @@ static void watch_motors(struct hil_emu *e)
     if (!e->injected) {
         return;
     }
+    race_fired(e);
     struct f407emu_motors m;
     f407emu_motors(e->emu, &m);
     const bool on = motors_driven(&m);
@@ -611,7 +625,7 @@ static int inject_now(struct hil_emu *e, double t_s)
         return 0;
     }
     const uint64_t now = f407emu_time_ps(e->emu);
-    if (!e->injected && t_s >= e->inject_at_s) {
+    if (!e->injected && !e->race_armed && t_s >= e->inject_at_s) {
         e->injected = true;
         e->inject_ps = now;
         e->app_faults_at_inject = e->last_app_faults;
@@ -635,6 +649,17 @@ static int inject_now(struct hil_emu *e, double t_s)
             f407emu_debug_halt(e->emu, true);
             e->halted = true;
             return 0;
+        case HIL_EMU_INJECT_ESTOP_RACE: {
+            /* Timed from the edge itself (race_fired()), inside the next
+             * driving tick's hal_motors_write. */
+            const uint32_t fn = f407emu_symbol(e->emu, "hal_motors_write");
+            if (fn == 0u) {
+                return fail(e, "estop-race: the image has no hal_motors_write symbol");
+            }
+            e->race_armed = true;
+            f407emu_pin_at(e->emu, fn, e->race_insns, 'E', 4u, true);
+            return 0;
+        }
         default:
             return 0;
         }
@@ -675,8 +700,10 @@ int hil_emu_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, stru
         f407emu_encoder_move(e->emu, encoder_timer[k], edges, index_after);
     }
     memcpy(e->last_counts, in->counts, sizeof(e->last_counts));
-    /* The e-stop loop as the plant has it (the sim's estop injection opens it). */
-    if (e->inject != HIL_EMU_INJECT_ESTOP_PULSE || e->injected) {
+    /* The e-stop loop as the plant has it (the sim's estop injection opens it);
+     * the race's opening stays. */
+    if ((e->inject != HIL_EMU_INJECT_ESTOP_PULSE || e->injected) &&
+        e->inject != HIL_EMU_INJECT_ESTOP_RACE) {
         f407emu_pin_set(e->emu, 'E', 4u, (in->flags & MONITOR_INPUT_ESTOP) != 0u);
     }
     if (in->command.seq != e->last_command_seq) {

@@ -29,6 +29,8 @@ enum hil_emu_inject {
     HIL_EMU_INJECT_HSE_FAIL,    /**< the crystal never starts (from power-on) */
     HIL_EMU_INJECT_RX_FLOOD,    /**< 1 s of random bytes on the link at full baud */
     HIL_EMU_INJECT_HALT,        /**< a debugger halts the core for 50 ms */
+    HIL_EMU_INJECT_ESTOP_RACE,  /**< the e-stop loop opens (and stays open) at an exact
+                                     instruction of hal_motors_write (race_insns) */
 };
 
 #define HIL_EMU_TICK_IRQ      55u /**< the control tick's interrupt: TIM7 (docs/board.md) */
@@ -95,6 +97,8 @@ struct hil_emu {
     bool await_boot_counts; /**< reset: the next tick's entry gives app_init()'s counts */
     bool halted;
     bool stall_released;
+    uint32_t race_insns; /**< estop-race: instructions into hal_motors_write */
+    bool race_armed;
     /** HIL mode on the emulated board (hil --emulate --samples yes): HIL_START
      * and HIL_SAMPLEs over USART3; the pins are checked at every tick. */
     bool samples;

@@ -432,6 +432,11 @@ void emu_chip_motors(const struct emu_chip *chip, struct f407emu_motors *out)
         tim_counting_outputs(tim_const(chip, 9)) && tim_counting_outputs(tim_const(chip, 12));
 }
 
+void emu_chip_set_enable_hold(struct emu_chip *chip, uint64_t hold_ps)
+{
+    chip->opt.enable_hold_ps = hold_ps;
+}
+
 void emu_chip_pin_set(struct emu_chip *chip, char port, unsigned pin, bool level)
 {
     chip_advance_all(chip, chip_now(chip));

@@ -395,6 +395,12 @@ void emu_chip_motors(const struct emu_chip *chip, struct f407emu_motors *out)
     memset(out, 0, sizeof *out);
 }
 
+void emu_chip_set_enable_hold(struct emu_chip *chip, uint64_t hold_ps)
+{
+    (void)chip;
+    (void)hold_ps;
+}
+
 void emu_chip_pin_set(struct emu_chip *chip, char port, unsigned pin, bool level)
 {
     (void)chip;

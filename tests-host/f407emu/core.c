@@ -474,6 +474,29 @@ static void call_abort(struct f407emu *emu)
     uc_emu_stop(emu->uc);
 }
 
+/* f407emu_pin_at(): counting from the entry at its PC, drive the pin before
+ * the instruction it names, then stop the core so that the NVIC sees the
+ * edge there (the instruction runs after whatever it pends). */
+static bool pin_at_step(struct f407emu *emu, uint32_t addr)
+{
+    struct core_pin_at *p = &emu->pin_at;
+    if (!p->entered) {
+        if ((addr | 1u) != (p->pc | 1u)) {
+            return false;
+        }
+        p->entered = true;
+    }
+    if (p->count++ < p->after) {
+        return false;
+    }
+    p->armed = false;
+    p->fired = true;
+    p->fired_ps = core_now_ps(emu);
+    emu_chip_pin_set(emu->chip, p->port, p->pin, p->level);
+    core_request_stop(emu);
+    return slow_path(emu, addr);
+}
+
 static void on_code(uc_engine *uc, uint64_t address, uint32_t size, void *user)
 {
     (void)uc;
@@ -490,6 +513,9 @@ static void on_code(uc_engine *uc, uint64_t address, uint32_t size, void *user)
         return;
     }
     if (emu->insns >= emu->slow_at && slow_path(emu, (uint32_t)address)) {
+        return;
+    }
+    if (emu->pin_at.armed && pin_at_step(emu, (uint32_t)address)) {
         return;
     }
     if (emu->trap_mask != 0u && insn_traps(emu, (uint32_t)address, size)) {

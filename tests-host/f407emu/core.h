@@ -260,6 +260,16 @@ struct f407emu {
     uint32_t resets;
     uint32_t last_reset_cause;
 
+    /* f407emu_pin_at(): a pin driven at an instruction, one shot. */
+    struct core_pin_at {
+        bool armed, entered, fired;
+        uint32_t pc, after, count;
+        char port;
+        unsigned pin;
+        bool level;
+        uint64_t fired_ps;
+    } pin_at;
+
     /* USART3's transmitted bytes, taken from the chip at each event. */
     uint8_t *tx_buf;
     size_t tx_head, tx_len;

@@ -251,9 +251,29 @@ void f407emu_motors(const struct f407emu *emu, struct f407emu_motors *out)
     emu_chip_motors(emu->chip, out);
 }
 
+void f407emu_set_enable_hold(struct f407emu *emu, uint64_t hold_ps)
+{
+    emu_chip_set_enable_hold(emu->chip, hold_ps);
+}
+
 void f407emu_pin_set(struct f407emu *emu, char port, unsigned pin, bool level)
 {
     emu_chip_pin_set(emu->chip, port, pin, level);
+}
+
+void f407emu_pin_at(struct f407emu *emu, uint32_t pc, uint32_t after_insns, char port, unsigned pin,
+                    bool level)
+{
+    emu->pin_at = (struct core_pin_at){
+        .armed = true, .pc = pc, .after = after_insns, .port = port, .pin = pin, .level = level};
+}
+
+bool f407emu_pin_at_fired(const struct f407emu *emu, uint64_t *at_ps)
+{
+    if (emu->pin_at.fired && at_ps != NULL) {
+        *at_ps = emu->pin_at.fired_ps;
+    }
+    return emu->pin_at.fired;
 }
 
 bool f407emu_pin_get(const struct f407emu *emu, char port, unsigned pin)

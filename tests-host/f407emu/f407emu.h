@@ -112,8 +112,21 @@ struct f407emu_motors {
 };
 void f407emu_motors(const struct f407emu *emu, struct f407emu_motors *out);
 
+/** Change the driver board's enable monostable (f407emu_options.enable_hold_ps; 0: static). */
+void f407emu_set_enable_hold(struct f407emu *emu, uint64_t hold_ps);
+
 /** Drive an input pin (port 'A'..'E', pin 0..15) to @p level. */
 void f407emu_pin_set(struct f407emu *emu, char port, unsigned pin, bool level);
+/**
+ * Drive input pin @p port @p pin to @p level at an exact instruction: once
+ * the core next enters the code at @p pc (an address in flash, Thumb bit
+ * ignored) and has executed @p after_insns more instructions, just before the
+ * next one, outside f407emu_call(). One shot; f407emu_pin_at_fired() says
+ * whether it has happened and when.
+ */
+void f407emu_pin_at(struct f407emu *emu, uint32_t pc, uint32_t after_insns, char port, unsigned pin,
+                    bool level);
+bool f407emu_pin_at_fired(const struct f407emu *emu, uint64_t *at_ps);
 /** The level on a pin as the chip drives it (output) or as it is driven (input). */
 bool f407emu_pin_get(const struct f407emu *emu, char port, unsigned pin);
 

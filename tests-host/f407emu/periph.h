@@ -99,6 +99,7 @@ void emu_chip_encoder_move(struct emu_chip *chip, unsigned timer_no, int32_t edg
                            int32_t index_after_edges);
 void emu_chip_motors(const struct emu_chip *chip, struct f407emu_motors *out);
 void emu_chip_pin_set(struct emu_chip *chip, char port, unsigned pin, bool level);
+void emu_chip_set_enable_hold(struct emu_chip *chip, uint64_t hold_ps);
 bool emu_chip_pin_get(const struct emu_chip *chip, char port, unsigned pin);
 void emu_chip_uart_send(struct emu_chip *chip, const uint8_t *data, size_t len);
 size_t emu_chip_uart_recv(struct emu_chip *chip, uint8_t *out, size_t max);

@@ -4,7 +4,8 @@
 #    crystal fails (the fault raised, the timers set from the clock that runs);
 #  - closed loop: the circle and the ellipse against `omnicaster sim` on the
 #    same run (rms within 2 %), each log replayed bit for bit;
-#  - every board injection (estop-pulse, tick-stall, hse-fail, rx-flood, halt),
+#  - every board injection (estop-pulse, estop-race, tick-stall, hse-fail,
+#    rx-flood, halt),
 #    with what the board must do at its pins (the drivers' enable is the driver
 #    board's monostable, retriggered by the tick's pulses on PD4);
 #  - a HIL session (HIL_START, HIL_SAMPLEs over USART3, 50 ms host latency):
@@ -167,6 +168,23 @@ if [ -n "$off" ] && awk -v t="$off" 'BEGIN { exit !(t >= 0 && t < 0.05) }' &&
 else
     bad "estop-pulse: $out"
 fi
+# The e-stop loop opens inside hal_motors_write, N instructions after its entry
+# (between its e-stop check and the enable edge, and during the compares'
+# writes; the emulator drives PE4 before that instruction): the drivers are off
+# once the PWM's preloaded compares update (50 us), not driven on until the
+# next tick (1 ms, measured with the old hal_motors_write).
+for n in 10 40 80 120; do
+    out=$("$bin" hil --emulate "$elf" --velocity 0,0.3,0 $start --duration 0.7 \
+        --inject estop-race@0.5 --race-insn $n --out "$tmp/race.oclog" 2>&1)
+    off=$(field motors_off_ms "$out")
+    af=$(field app_faults "$out")
+    if [ -n "$off" ] && awk -v t="$off" 'BEGIN { exit !(t >= 0 && t < 0.1) }' &&
+        [ "$(field motors_on_again_ms "$out")" = -1.000 ] && [ -n "$af" ] && [ $((af & 0x2)) -ne 0 ]; then
+        ok "estop-race at instruction $n of hal_motors_write: drivers off ${off} ms after the edge, for good"
+    else
+        bad "estop-race at instruction $n: $out"
+    fi
+done
 # The control interrupt stops: the watchdog resets the board, the motors stay off,
 # and the next boot reports the watchdog.
 out=$(run_inject tick-stall@0.5 1.2)
