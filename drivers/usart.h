@@ -52,7 +52,11 @@ _Static_assert(sizeof(struct dma_stream_regs) == 0x18, "DMA stream block is 0x18
 #define USART_CR1_UE    (1u << 13)
 #define USART_CR3_DMAR  (1u << 6)
 
+#define DMA_HTIF           (1u << 4) /**< of a stream's six flag bits in LISR/HISR */
+#define DMA_TCIF           (1u << 5)
 #define DMA_SXCR_EN        (1u << 0)
+#define DMA_SXCR_HTIE      (1u << 3)
+#define DMA_SXCR_TCIE      (1u << 4)
 #define DMA_SXCR_CIRC      (1u << 8)
 #define DMA_SXCR_MINC      (1u << 10)
 #define DMA_SXCR_CHSEL_POS 25u
@@ -67,22 +71,33 @@ struct usart {
     struct usart_regs *regs;
     struct dma_stream_regs *rx_dma;
     uint8_t rx_buf[USART_RX_RING_BYTES];
-    uint32_t rx_tail; /**< next byte to read (main loop only) */
+    uint32_t rx_tail;            /**< next byte to read (main loop only) */
+    uint32_t rx_read;            /**< bytes read since init (main loop only) */
+    volatile uint32_t rx_halves; /**< half-ring boundaries the DMA passed (usart_rx_dma_irq()) */
+    volatile uint32_t *rx_isr, *rx_ifcr; /**< the stream's LISR/HISR and LIFCR/HIFCR */
+    uint32_t rx_flag_shift;              /**< its flags' place in them */
     uint8_t tx_buf[USART_TX_RING_BYTES];
     volatile uint32_t tx_head; /**< written by the main loop */
     volatile uint32_t tx_tail; /**< written by the TX interrupt */
-    uint32_t rx_overruns;      /**< bytes lost because the reader fell a whole buffer behind */
+    uint32_t rx_overruns;      /**< receive overruns: ORE (the DMA missed a byte), and the ring
+                                    overtaken between two reads (its unread bytes dropped) */
 };
 
 /**
  * 8N1 at @p baud from @p pclk_hz, receive by DMA stream @p rx_dma on
- * @p channel (circular, no interrupt), transmit from the ring by TXE interrupt.
+ * @p channel (circular; its half- and full-transfer interrupts count the
+ * half rings, usart_rx_dma_irq()), transmit from the ring by TXE interrupt.
  * Context: init.
  */
 void usart_init(struct usart *u, struct usart_regs *regs, uint32_t pclk_hz, uint32_t baud,
                 struct dma_stream_regs *rx_dma, uint32_t channel);
 
-/** Copy up to @p max received bytes. Context: main loop only; never blocks. */
+/**
+ * Copy up to @p max received bytes. Counts an overrun (rx_overruns) for ORE,
+ * and for the ring overtaken since the last call: more bytes written than
+ * read by over a ring (from usart_rx_dma_irq()'s count of half rings), whose
+ * unread bytes are then dropped. Context: main loop only; never blocks.
+ */
 size_t usart_read(struct usart *u, uint8_t *out, size_t max);
 
 /**
@@ -90,6 +105,13 @@ size_t usart_read(struct usart *u, uint8_t *out, size_t max);
  * @return false (nothing queued) if the ring has no room. Context: main loop only.
  */
 bool usart_write(struct usart *u, const uint8_t *data, size_t len);
+
+/**
+ * The receive DMA stream's half- and full-transfer interrupt: counts the half
+ * rings written, so that the reader knows how far the DMA went while the main
+ * loop stood still. Context: the stream's interrupt.
+ */
+void usart_rx_dma_irq(struct usart *u);
 
 /** The TXE interrupt's work. Context: the USART interrupt. */
 void usart_tx_irq(struct usart *u);

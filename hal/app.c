@@ -540,6 +540,7 @@ __attribute__((noinline)) static void send_status(struct app *app, uint32_t tick
         .overruns = app->overruns,
         .stack_free_bytes = hal_stack_free_bytes(),
         .app_faults = app->faults,
+        .rx_overruns = hal_link_rx_overruns(),
     };
     uint8_t payload[PROTO_PAYLOAD_MAX];
     send(app, PROTO_STATUS, payload, proto_pack_status(&s, payload));

@@ -170,6 +170,9 @@ bool hal_estop_release(void);
 /** Copy up to @p max received link bytes into @p out. Context: main; never blocks. */
 size_t hal_link_read(uint8_t *out, size_t max);
 
+/** Receive overruns on the link since boot (bytes the board lost before parsing). Context: main. */
+uint32_t hal_link_rx_overruns(void);
+
 /** Queue @p len bytes on the link, all or nothing. Context: main; never blocks. */
 bool hal_link_write(const uint8_t *data, size_t len);
 

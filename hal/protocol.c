@@ -225,6 +225,7 @@ static void io_status(struct io *io, struct proto_status *m)
     io_u32(io, &m->overruns);
     io_u32(io, &m->stack_free_bytes);
     io_u32(io, &m->app_faults);
+    io_u32(io, &m->rx_overruns);
 }
 
 static void io_fault_report(struct io *io, struct proto_fault_report *m)

@@ -146,8 +146,9 @@ struct proto_status {
     uint32_t overruns;    /**< control ticks that ran late */
     uint32_t stack_free_bytes;
     uint32_t app_faults;
+    uint32_t rx_overruns; /**< the link's receive overruns (ORE, the ring overtaken) */
 };
-#define PROTO_STATUS_LEN 40u
+#define PROTO_STATUS_LEN 44u
 
 struct proto_fault_report {
     uint32_t boot_count;

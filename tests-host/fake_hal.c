@@ -123,6 +123,11 @@ size_t hal_link_read(uint8_t *out, size_t max)
     return n;
 }
 
+uint32_t hal_link_rx_overruns(void)
+{
+    return fake_hal.rx_overruns;
+}
+
 bool hal_link_write(const uint8_t *data, size_t len)
 {
     if (fake_hal.tx_len + len > fake_hal.tx_room) {

@@ -36,6 +36,7 @@ struct fake_hal {
     unsigned held_writes;            /**< hal_motors_write() calls refused by the hold */
     uint8_t rx[FAKE_HAL_LINK_BYTES]; /**< bytes the board will receive */
     size_t rx_len, rx_pos;
+    uint32_t rx_overruns;            /**< hal_link_rx_overruns() */
     uint8_t tx[FAKE_HAL_LINK_BYTES]; /**< bytes the board sent */
     size_t tx_len;
     size_t tx_room; /**< refuse writes beyond this many bytes in total */

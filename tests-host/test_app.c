@@ -172,7 +172,8 @@ static void bad_frames_are_counted_and_change_nothing(void **state)
     assert_int_equal(app->rx_rejected, 3);
     assert_memory_equal(&before, &app->config.gains, sizeof(before));
     assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
-    /* The status message reports the counters. */
+    /* The status message reports the counters, the link's overruns too. */
+    fake_hal.rx_overruns = 5;
     tx_pos = 0;
     run(1000);
     struct proto_frame f;
@@ -180,6 +181,7 @@ static void bad_frames_are_counted_and_change_nothing(void **state)
     struct proto_status s;
     assert_true(proto_unpack_status(&f, &s));
     assert_int_equal(s.rx_rejected, 3);
+    assert_int_equal(s.rx_overruns, 5);
     assert_int_equal(s.rx_crc_errors + s.rx_bad_frames + s.rx_overflows,
                      app->parser.stats.crc_errors + app->parser.stats.bad_frames +
                          app->parser.stats.overflows);

@@ -188,7 +188,7 @@ static void messages_round_trip_and_wrong_lengths_are_refused(void **state)
     const struct proto_gains g = {{1, 2, 3}, {4, 5, 6}};
     f.len = (uint8_t)proto_pack_gains(&g, f.payload);
     assert_int_equal(f.len, PROTO_GAINS_LEN);
-    struct proto_status s = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+    struct proto_status s = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
     f.len = (uint8_t)proto_pack_status(&s, f.payload);
     assert_int_equal(f.len, PROTO_STATUS_LEN);
     struct proto_info info = {1, 2, 1000, 168000000, 0x1234, 5, 6, 7};

@@ -63,6 +63,7 @@ __attribute__((section(".board_irqs"), used)) static const struct board_irq boar
     {BOARD_IRQ_EXTI4, BOARD_PRIO_ESTOP, {0, 0}},
     {BOARD_IRQ_TIM7, BOARD_PRIO_TICK, {0, 0}},
     {BOARD_IRQ_USART3, BOARD_PRIO_LINK, {0, 0}},
+    {BOARD_IRQ_DMA1_S1, BOARD_PRIO_LINK_RX, {0, 0}},
 };
 
 static const struct cortex_m_board board_core = {
@@ -292,6 +293,11 @@ void tim7_isr(void)
     cortex_m_tick();
 }
 
+void dma1_stream1_isr(void)
+{
+    usart_rx_dma_irq(&board.link);
+}
+
 void usart3_isr(void)
 {
     usart_tx_irq(&board.link);
@@ -300,6 +306,11 @@ void usart3_isr(void)
 size_t hal_link_read(uint8_t *out, size_t max)
 {
     return usart_read(&board.link, out, max);
+}
+
+uint32_t hal_link_rx_overruns(void)
+{
+    return board.link.rx_overruns;
 }
 
 bool hal_link_write(const uint8_t *data, size_t len)

@@ -25,17 +25,21 @@
  * Interrupt priorities (0 most urgent, 15 least). Order and reason:
  *  0  e-stop edge (EXTI4): cuts the motor drivers; must pre-empt everything.
  *  2  control tick (TIM7): the fixed-rate step; pre-empts only the link.
- *  6  link transmit (USART3 TXE): losing latency here costs only throughput;
- *     reception needs no interrupt (DMA into a circular buffer).
+ *  3  link reception's DMA (DMA1 stream 1, half and full ring): a count of
+ *     half rings, so a stalled main loop's overrun is seen; a few instructions
+ *     every 256 bytes, below the tick so that it never delays the step.
+ *  6  link transmit (USART3 TXE): losing latency here costs only throughput.
  * The main loop's critical sections raise BASEPRI to the tick's level, so
  * they hold off the tick and the link but never the e-stop.
  */
-#define BOARD_PRIO_ESTOP 0u
-#define BOARD_PRIO_TICK  2u
-#define BOARD_PRIO_LINK  6u
+#define BOARD_PRIO_ESTOP   0u
+#define BOARD_PRIO_TICK    2u
+#define BOARD_PRIO_LINK_RX 3u
+#define BOARD_PRIO_LINK    6u
 
-#define BOARD_IRQ_EXTI4  10u
-#define BOARD_IRQ_USART3 39u
-#define BOARD_IRQ_TIM7   55u
+#define BOARD_IRQ_EXTI4   10u
+#define BOARD_IRQ_DMA1_S1 12u
+#define BOARD_IRQ_USART3  39u
+#define BOARD_IRQ_TIM7    55u
 
 #endif /* OMNICASTER_BOARD_F407_H */

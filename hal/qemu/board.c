@@ -115,6 +115,11 @@ size_t hal_link_read(uint8_t *out, size_t max)
     return n;
 }
 
+uint32_t hal_link_rx_overruns(void)
+{
+    return 0u; /* semihosting loses no byte */
+}
+
 bool hal_link_write(const uint8_t *data, size_t len)
 {
     return semihost_write(board.link_out, data, len) != 0;

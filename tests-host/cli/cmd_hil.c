@@ -110,7 +110,7 @@ int cmd_hil(int argc, char **argv)
                 return usage_error("--inject takes KIND@SECONDS (encoder-glitch, encoder-stuck, "
                                    "link-loss, estop, motor-stall, nan; with --emulate also "
                                    "estop-pulse, estop-race, tick-stall, hse-fail, rx-flood, "
-                                   "halt)");
+                                   "rx-stall, halt)");
             }
         } else if (strcmp(o, "--race-insn") == 0 || strcmp(o, "--enable-hold-us") == 0) {
             char *end = NULL;
@@ -317,6 +317,11 @@ int cmd_hil(int argc, char **argv)
                 (unsigned)events.app_faults_end, sim_fault_name(res.faults),
                 (unsigned)emu_stats.uart_rx_overruns, (unsigned)emu_stats.uart_rx_dropped);
             n = (int)strlen(extra);
+            if (link.have_status && n < (int)sizeof(extra)) {
+                /* The firmware's own count, from its last STATUS. */
+                n += snprintf(extra + n, sizeof(extra) - (size_t)n, " fw_rx_overruns=%u",
+                              (unsigned)link.status.rx_overruns);
+            }
             if (report.kind != 0u && n < (int)sizeof(extra)) {
                 /* The fault record the board reported after a reset. */
                 snprintf(extra + n, sizeof(extra) - (size_t)n,

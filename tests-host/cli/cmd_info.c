@@ -76,7 +76,8 @@ static int query(struct hil_link *link, struct hil_emu *emu, bool with_status)
             cli_error("info: no STATUS: %s", link->error);
             status = CLI_BAD_INPUT;
         } else {
-            printf("status: app_faults=0x%05x\n", (unsigned)st.app_faults);
+            printf("status: app_faults=0x%05x rx_overruns=%u\n", (unsigned)st.app_faults,
+                   (unsigned)st.rx_overruns);
         }
     }
     link->timeout_ms = timeout_ms;

@@ -247,6 +247,9 @@ bool hil_link_take_bytes(struct hil_link *link, const uint8_t *buf, size_t n, ui
         if (f.type == PROTO_FAULT_REPORT && proto_unpack_fault_report(&f, &link->fault_report)) {
             link->have_fault_report = true;
         }
+        if (f.type == PROTO_STATUS && proto_unpack_status(&f, &link->status)) {
+            link->have_status = true;
+        }
         struct proto_ack a;
         if (f.type == PROTO_ACK && proto_unpack_ack(&f, &a)) {
             link->last_ack_type = a.type;

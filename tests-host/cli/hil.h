@@ -30,6 +30,8 @@ struct hil_link {
     bool closed;            /**< the other end closed the link */
     bool have_fault_report; /**< the board reported a crashed boot (kept in passing) */
     struct proto_fault_report fault_report;
+    bool have_status; /**< a STATUS came (the last one kept in passing) */
+    struct proto_status status;
     FILE *record; /**< when set, every frame received is logged as an OCLOG_RECORD_FRAME */
     const struct hil_transport *transport; /**< NULL: the file descriptors */
     void *transport_ctx;

@@ -54,6 +54,7 @@ static const struct {
     {"rx-flood", HIL_EMU_INJECT_RX_FLOOD},
     {"halt", HIL_EMU_INJECT_HALT},
     {"estop-race", HIL_EMU_INJECT_ESTOP_RACE},
+    {"rx-stall", HIL_EMU_INJECT_RX_STALL},
 };
 
 bool hil_emu_parse_inject(const char *text, enum hil_emu_inject *kind, double *at_s)
@@ -645,6 +646,11 @@ static int inject_now(struct hil_emu *e, double t_s)
         case HIL_EMU_INJECT_RX_FLOOD:
             e->flood_end_ps = now + (uint64_t)(HIL_EMU_RX_FLOOD_S * 1e12);
             break;
+        case HIL_EMU_INJECT_RX_STALL:
+            e->flood_end_ps = now + (uint64_t)(HIL_EMU_RX_STALL_S * 1e12);
+            f407emu_thread_stall(e->emu, true);
+            e->thread_stalled = true;
+            break;
         case HIL_EMU_INJECT_HALT:
             f407emu_debug_halt(e->emu, true);
             e->halted = true;
@@ -664,7 +670,8 @@ static int inject_now(struct hil_emu *e, double t_s)
             return 0;
         }
     }
-    if (e->inject == HIL_EMU_INJECT_RX_FLOOD && now < e->flood_end_ps) {
+    if ((e->inject == HIL_EMU_INJECT_RX_FLOOD || e->inject == HIL_EMU_INJECT_RX_STALL) &&
+        now < e->flood_end_ps) {
         /* One period's worth of random bytes at the link's full rate. */
         struct f407emu_stats st;
         f407emu_stats(e->emu, &st);
@@ -676,6 +683,10 @@ static int inject_now(struct hil_emu *e, double t_s)
             junk[i] = (uint8_t)flood_next(e);
         }
         f407emu_uart_send(e->emu, junk, len);
+    }
+    if (e->thread_stalled && (double)(now - e->inject_ps) >= HIL_EMU_RX_STALL_MAIN_S * 1e12) {
+        f407emu_thread_stall(e->emu, false);
+        e->thread_stalled = false;
     }
     if (e->halted && (double)(now - e->inject_ps) >= HIL_EMU_HALT_S * 1e12) {
         f407emu_debug_halt(e->emu, false);

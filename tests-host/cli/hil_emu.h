@@ -29,15 +29,19 @@ enum hil_emu_inject {
     HIL_EMU_INJECT_HSE_FAIL,    /**< the crystal never starts (from power-on) */
     HIL_EMU_INJECT_RX_FLOOD,    /**< 1 s of random bytes on the link at full baud */
     HIL_EMU_INJECT_HALT,        /**< a debugger halts the core for 50 ms */
+    HIL_EMU_INJECT_RX_STALL,    /**< the link flooded for 0.1 s, the main loop stalled for its
+                                     first 15 ms: the DMA ring overtaken with no read between */
     HIL_EMU_INJECT_ESTOP_RACE,  /**< the e-stop loop opens (and stays open) at an exact
                                      instruction of hal_motors_write (race_insns) */
 };
 
-#define HIL_EMU_TICK_IRQ      55u /**< the control tick's interrupt: TIM7 (docs/board.md) */
-#define HIL_EMU_ESTOP_PULSE_S 0.0003
-#define HIL_EMU_RX_FLOOD_S    1.0
-#define HIL_EMU_HALT_S        0.05
-#define HIL_EMU_BOOT_MAX_PS   1000000000000ull /**< the first tick must come within 1 s */
+#define HIL_EMU_TICK_IRQ        55u /**< the control tick's interrupt: TIM7 (docs/board.md) */
+#define HIL_EMU_ESTOP_PULSE_S   0.0003
+#define HIL_EMU_RX_FLOOD_S      1.0
+#define HIL_EMU_HALT_S          0.05
+#define HIL_EMU_RX_STALL_S      0.1
+#define HIL_EMU_RX_STALL_MAIN_S 0.015
+#define HIL_EMU_BOOT_MAX_PS     1000000000000ull /**< the first tick must come within 1 s */
 
 /** What a board-level injection did, measured at the pins (-1: never). */
 struct hil_emu_events {
@@ -96,6 +100,7 @@ struct hil_emu {
     uint64_t step_end_ps;   /**< when the last sim step's part of the run ended */
     bool await_boot_counts; /**< reset: the next tick's entry gives app_init()'s counts */
     bool halted;
+    bool thread_stalled;
     bool stall_released;
     uint32_t race_insns; /**< estop-race: instructions into hal_motors_write */
     bool race_armed;

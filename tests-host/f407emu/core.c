@@ -543,6 +543,9 @@ static void on_intr(uc_engine *uc, uint32_t intno, void *user)
             return;
         }
         exc_return(emu, pc | 1u);
+        if (emu->thread_stalled && (core_reg_get(emu, UC_ARM_REG_IPSR) & 0x1FFu) == 0u) {
+            core_request_stop(emu); /* back in the stalled thread: it does not run on */
+        }
         return;
     }
     struct core_fault f = {.pending = true, .exc = EXC_USAGEFAULT, .ret_addr = pc};
@@ -1012,7 +1015,10 @@ enum f407emu_stop core_run(struct f407emu *emu, uint64_t until_ps, unsigned wake
             schedule(emu);
             return F407EMU_STOP_TIME;
         }
-        if (emu->debug_halted || (emu->sleeping && !exc_wakes_from_sleep(emu))) {
+        const bool thread_stalled =
+            emu->thread_stalled && (core_reg_get(emu, UC_ARM_REG_IPSR) & 0x1FFu) == 0u;
+        if (emu->debug_halted ||
+            ((emu->sleeping || thread_stalled) && !exc_wakes_from_sleep(emu))) {
             /* Nothing executes: model time moves to the next event. */
             schedule(emu);
             uint64_t to = emu->next_event_ps < until_ps ? emu->next_event_ps : until_ps;

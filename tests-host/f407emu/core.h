@@ -257,6 +257,7 @@ struct f407emu {
     unsigned watch_exc;
     uint32_t irq_insns_last;
     bool debug_halted;
+    bool thread_stalled; /**< f407emu_thread_stall(): thread mode does not run */
     uint32_t resets;
     uint32_t last_reset_cause;
 

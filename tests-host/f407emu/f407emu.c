@@ -303,6 +303,12 @@ void f407emu_debug_halt(struct f407emu *emu, bool halted)
     emu->debug_halted = halted;
 }
 
+void f407emu_thread_stall(struct f407emu *emu, bool stalled)
+{
+    emu->thread_stalled = stalled;
+    core_request_stop(emu);
+}
+
 void f407emu_irq_block(struct f407emu *emu, unsigned irq, bool blocked)
 {
     if (irq >= CORE_NUM_IRQS) {

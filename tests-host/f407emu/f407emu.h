@@ -145,6 +145,12 @@ void f407emu_pin_reset(struct f407emu *emu);
 /** A debugger halts (true) or resumes (false) the core; DBGMCU's freeze bits apply. */
 void f407emu_debug_halt(struct f407emu *emu, bool halted);
 
+/**
+ * While @p stalled, thread mode (the main loop) executes nothing, as if it
+ * hung: model time goes on and interrupts are still taken (a stalled main loop).
+ */
+void f407emu_thread_stall(struct f407emu *emu, bool stalled);
+
 /** While true, the NVIC never takes IRQ @p irq (a stalled control tick). */
 void f407emu_irq_block(struct f407emu *emu, unsigned irq, bool blocked);
 

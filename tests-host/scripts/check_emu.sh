@@ -5,7 +5,7 @@
 #  - closed loop: the circle and the ellipse against `omnicaster sim` on the
 #    same run (rms within 2 %), each log replayed bit for bit;
 #  - every board injection (estop-pulse, estop-race, tick-stall, hse-fail,
-#    rx-flood, halt),
+#    rx-flood, rx-stall, halt),
 #    with what the board must do at its pins (the drivers' enable is the driver
 #    board's monostable, retriggered by the tick's pulses on PD4);
 #  - a HIL session (HIL_START, HIL_SAMPLEs over USART3, 50 ms host latency):
@@ -83,11 +83,15 @@ check_record() { # what image stall kind fault_bit
     held=$(echo "$out" | grep "^status:" | head -n 3 | grep -c "app_faults=.*")
     boots=$(echo "$out" | grep "^info:" | sed -n 's/.* boot_count=\([0-9]*\).*/\1/p' | tr '\n' ' ')
     faults=$(echo "$out" | grep "^status:" | sed -n 's/.*app_faults=\(0x[0-9a-f]*\).*/\1/p' | tr '\n' ' ')
-    set -- "$1" "$2" "$3" "$4" "$5" $faults
-    fb=$5
-    if [ "$reports" = 3 ] && [ "$held" = 3 ] && [ "$boots" = "2 3 4 4 5 " ] &&
-        [ $(($6 & fb)) -ne 0 ] && [ $(($7 & fb)) -ne 0 ] && [ $(($8 & fb)) -ne 0 ] &&
-        [ $(($9 & fb)) -eq 0 ] && [ $((${10} & fb)) -eq 0 ] &&
+    # The fault bit in the first three STATUS (boots 2, 3, 4), not in the last two.
+    i=0
+    bits=ok
+    for v in $faults; do
+        i=$((i + 1))
+        if [ $i -le 3 ]; then [ $((v & $5)) -ne 0 ] || bits=bad; else [ $((v & $5)) -eq 0 ] || bits=bad; fi
+    done
+    if [ "$reports" = 3 ] && [ "$held" = 3 ] && [ "$boots" = "2 3 4 4 5 " ] && [ $i = 5 ] &&
+        [ "$bits" = ok ] &&
         echo "$out" | grep -q "^clear_fault: result=0" &&
         [ "$(echo "$out" | grep -c '^fault_report: none')" = 2 ]; then
         ok "$1: reported at boots 2, 3, 4 (two pin resets) with crashed_boot=1, app_faults $faults; cleared for good"
@@ -247,10 +251,25 @@ fi
 # A second of random bytes at full baud: no crash, no motion lost beyond a stop.
 out=$(run_inject rx-flood@0.5 2)
 echo "check_emu: rx-flood: $out"
-if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ]; then
-    ok "rx-flood: the board kept running (no reset): fault=$(field fault "$out")"
+fw=$(field fw_rx_overruns "$out")
+if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ] && [ -n "$fw" ] &&
+    [ "$fw" = "$(field rx_overruns "$out")" ]; then
+    ok "rx-flood: the board kept running (no reset): fault=$(field fault "$out"); STATUS rx_overruns=$fw, the emulator's ORE count $(field rx_overruns "$out")"
 else
     bad "rx-flood: $out"
+fi
+# The main loop stalls for 15 ms while the link is flooded: the DMA ring (512
+# bytes, 11 ms at full rate) is overtaken with no read between, and counted.
+# (LSI 17 kHz: the watchdog's 22 ms outlast the stall.)
+out=$("$bin" hil --emulate "$elf" --velocity 0,0.3,0 $start --duration 2 --lsi-hz 17000 \
+    --inject rx-stall@0.5 --out "$tmp/inject.oclog" 2>&1)
+echo "check_emu: rx-stall: $out"
+fw=$(field fw_rx_overruns "$out")
+if [ "$(field resets "$out")" = 0 ] && [ -n "$fw" ] && [ "$fw" -ge 1 ] &&
+    [ "$(field ticks_missing "$out")" = 0 ]; then
+    ok "rx-stall: the ring overtaken while the main loop stood 15 ms: STATUS rx_overruns=$fw"
+else
+    bad "rx-stall: $out"
 fi
 # A debugger halt of 50 ms.
 out=$(run_inject halt@0.5 1.5)

@@ -63,17 +63,18 @@ path_bytes() {
 path_bytes app_main 1792 main
 path_bytes tim7_isr 1280 tick
 path_bytes usart3_isr 256 link
+path_bytes dma1_stream1_isr 256 linkrx
 path_bytes exti4_isr 256 estop
 path_bytes startup_fault 256 faultp
 # Each exception entry stacks 26 words with the FPU context (lazy stacking reserves them).
 frame=104
-total=$((main + frame + link + frame + tick + frame + estop + frame + faultp))
+total=$((main + frame + link + frame + linkrx + frame + tick + frame + estop + frame + faultp))
 # The usable stack: from its bottom to its top (the MPU guard below it apart).
 bottom=$(arm-none-eabi-nm "$elf" | awk '$3 == "_stack_bottom" { print $1 }')
 top=$(arm-none-eabi-nm "$elf" | awk '$3 == "_stack_top" { print $1 }')
 stack=$((0x$top - 0x$bottom))
 limit=$((stack / 2))
-echo "check_firmware: stack worst_nesting_bytes=$total (main $main + link $link + tick $tick + e-stop $estop + fault $faultp + 4 exception frames of $frame) stack_bytes=$stack limit=$limit"
+echo "check_firmware: stack worst_nesting_bytes=$total (main $main + link $link + link rx $linkrx + tick $tick + e-stop $estop + fault $faultp + 5 exception frames of $frame) stack_bytes=$stack limit=$limit"
 [ "$total" -le "$limit" ] || bad "worst-case stack over half the stack"
 
 # Every target object built with -Wstack-usage: no function reports dynamic stack.
