@@ -277,6 +277,7 @@ int cmd_hil(int argc, char **argv)
     }
     const double emu_mean = emu.insns_n > 0u ? emu.insns_sum / (double)emu.insns_n : 0.0;
     const uint32_t emu_max = emu.insns_max;
+    const uint64_t emu_gap_ps = emu.edge_gap_max_ps;
     hil_link_close(&link);
     if (fclose(log) != 0) {
         cli_error("hil: %s: write failed", out_path);
@@ -298,8 +299,9 @@ int cmd_hil(int argc, char **argv)
                  (unsigned)emu.pins.compare_on, (unsigned)emu_stats.resets);
     } else if (emulate_elf != NULL) {
         int n =
-            snprintf(extra, sizeof(extra), " board=f407-emu isr_insns_max=%u isr_insns_mean=%.0f",
-                     (unsigned)emu_max, emu_mean);
+            snprintf(extra, sizeof(extra),
+                     " board=f407-emu isr_insns_max=%u isr_insns_mean=%.0f enable_gap_max_us=%.1f",
+                     (unsigned)emu_max, emu_mean, 1e-6 * (double)emu_gap_ps);
         if (board_inject != HIL_EMU_INJECT_NONE) {
             /* What the board did, timed at its pins from the injection. */
             res.fault_name = events.reset_ms >= 0.0

@@ -219,6 +219,15 @@ static int take_tick(struct hil_emu *e)
     if (e->samples) {
         watch_hil_pins(e);
     }
+    struct f407emu_motors pins;
+    f407emu_motors(e->emu, &pins);
+    if (pins.enable_edges == e->edges_last + 1u && e->edge_last_ps != 0u) {
+        const uint64_t gap = pins.enable_edge_ps - e->edge_last_ps;
+        e->edge_gap_max_ps = gap > e->edge_gap_max_ps ? gap : e->edge_gap_max_ps;
+    }
+    /* This tick's edge, or none: a tick that did not drive ends the chain. */
+    e->edge_last_ps = pins.enable_edges == e->edges_last + 1u ? pins.enable_edge_ps : 0u;
+    e->edges_last = pins.enable_edges;
     e->last_out = out;
     e->last_app_faults = app_faults;
     e->last_motors_on = motors_on != 0u;

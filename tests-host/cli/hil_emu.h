@@ -81,6 +81,11 @@ struct hil_emu {
     double insns_sum;
     uint32_t insns_max;
     uint32_t insns_n;
+    /* The enable's pulses: the longest time between the edges of two driving
+     * ticks in a row, against the monostable's shortest time (docs/board.md). */
+    uint32_t edges_last;
+    uint64_t edge_last_ps;
+    uint64_t edge_gap_max_ps;
     uint32_t last_command_seq;
     long sim_step;
     enum hil_emu_inject inject;

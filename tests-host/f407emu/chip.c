@@ -421,6 +421,7 @@ void emu_chip_motors(const struct emu_chip *chip, struct f407emu_motors *out)
     }
     out->compare_set = compare_set;
     out->enable_edges = chip->enable_edges;
+    out->enable_edge_ps = chip->enable_trigger_ps;
     out->enable_pin = gpio_pin_output(d, BOARD_ENABLE_PIN) && gpio_pin_level(d, BOARD_ENABLE_PIN);
     /* The monostable is the board's, not the chip's: a chip reset leaves it
      * running out its time. */

@@ -107,8 +107,9 @@ struct f407emu_motors {
                                 rising edge of PD4 (an output) retriggers (enable_hold_ps) */
     bool enable_pin;       /**< PD4 driven high as an output */
     uint32_t enable_edges; /**< PD4's rising edges (as an output) since power-on */
-    bool compare_set;      /**< a PWM compare (preload or active) of the four is not zero */
-    bool pwm_running;      /**< TIM9 and TIM12 counting with their outputs enabled */
+    uint64_t enable_edge_ps; /**< the last of them, model time */
+    bool compare_set;        /**< a PWM compare (preload or active) of the four is not zero */
+    bool pwm_running;        /**< TIM9 and TIM12 counting with their outputs enabled */
 };
 void f407emu_motors(const struct f407emu *emu, struct f407emu_motors *out);
 

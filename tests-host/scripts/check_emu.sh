@@ -125,6 +125,14 @@ for traj in circle ellipse; do
     else
         bad "$traj: rms_pos_mm ${e:-none} emulated against ${s:-none} on the host"
     fi
+    # The enable's pulses come once a tick: the longest gap between two must stay
+    # under the driver board's monostable at its shortest (1.275 ms, docs/board.md).
+    gap=$(field enable_gap_max_us "$emu")
+    if [ -n "$gap" ] && awk -v g="$gap" 'BEGIN { exit !(g > 500 && g < 1275) }'; then
+        ok "$traj: the longest gap between two enable pulses ${gap} us, under the monostable's 1275 us"
+    else
+        bad "$traj: enable_gap_max_us=${gap:-none} (1275 us at most)"
+    fi
     insns=$(field isr_insns_max "$emu")
     if [ -n "$insns" ] && [ "$insns" -gt 100 ] && [ "$insns" -le "$f407_budget" ]; then
         ok "$traj: control tick isr_insns_max=$insns (emulator's count) within $f407_budget"
@@ -147,8 +155,10 @@ out=$("$bin" hil --emulate "$elf" --velocity -1,0.5,-2 --stop-at 1.5 --duration 
     --out "$tmp/ramp.oclog" 2>&1)
 insns=$(field isr_insns_max "$out")
 rep=$("$bin" replay "$tmp/ramp.oclog" --check 2>&1)
-if [ -n "$insns" ] && [ "$insns" -le "$f407_budget" ] && echo "$rep" | grep -q " mismatches=0"; then
-    ok "ramp with a STOP: isr_insns_max=$insns within $f407_budget, $rep"
+gap=$(field enable_gap_max_us "$out")
+if [ -n "$insns" ] && [ "$insns" -le "$f407_budget" ] && echo "$rep" | grep -q " mismatches=0" &&
+    [ -n "$gap" ] && awk -v g="$gap" 'BEGIN { exit !(g > 500 && g < 1275) }'; then
+    ok "ramp with a STOP: isr_insns_max=$insns within $f407_budget, enable_gap_max_us=$gap, $rep"
 else
     bad "ramp with a STOP: $out; $rep"
 fi
