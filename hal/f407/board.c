@@ -246,12 +246,16 @@ void hal_motors_off(void)
 
 void hal_motors_emergency_off(void)
 {
-    /* Registers only: driver enable low (PD4), every compare to zero. */
+    /* Registers only: driver enable low (PD4, no more pulses), every compare
+     * to zero, and an update event so that the zeros take effect now, not at
+     * the end of the PWM period (the compares are preloaded: up to 50 us). */
     GPIOD->BSRR = 1u << (4u + 16u);
     TIM9->CCR[0] = 0u;
     TIM9->CCR[1] = 0u;
     TIM12->CCR[0] = 0u;
     TIM12->CCR[1] = 0u;
+    TIM9->EGR = TIM_EGR_UG;
+    TIM12->EGR = TIM_EGR_UG;
 }
 
 void hal_hil_power_hold(bool hold)

@@ -763,7 +763,9 @@ int hil_emu_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, stru
     }
     if (!ticked || e->ticks == before) {
         e->events.ticks_missing++;
-    } else if (run_until(e, f407emu_time_ps(e->emu) + PWM_SETTLE_PS, false, false, NULL) != 0) {
+    } else if ((watching ? run_watched(e, f407emu_time_ps(e->emu) + PWM_SETTLE_PS, false, NULL)
+                         : run_until(e, f407emu_time_ps(e->emu) + PWM_SETTLE_PS, false, false,
+                                     NULL)) != 0) {
         snprintf(link->error, sizeof(link->error), "%s", e->error);
         return -1;
     }

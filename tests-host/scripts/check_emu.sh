@@ -185,14 +185,14 @@ fi
 # The e-stop loop opens inside hal_motors_write, N instructions after its entry
 # (between its e-stop check and the enable edge, and during the compares'
 # writes; the emulator drives PE4 before that instruction): the drivers are off
-# once the PWM's preloaded compares update (50 us), not driven on until the
-# next tick (1 ms, measured with the old hal_motors_write).
+# at once (the handler forces the zero compares in with an update event), not
+# driven on until the next tick (1 ms, measured with the old hal_motors_write).
 for n in 10 40 80 120; do
     out=$("$bin" hil --emulate "$elf" --velocity 0,0.3,0 $start --duration 0.7 \
         --inject estop-race@0.5 --race-insn $n --out "$tmp/race.oclog" 2>&1)
     off=$(field motors_off_ms "$out")
     af=$(field app_faults "$out")
-    if [ -n "$off" ] && awk -v t="$off" 'BEGIN { exit !(t >= 0 && t < 0.1) }' &&
+    if [ -n "$off" ] && awk -v t="$off" 'BEGIN { exit !(t >= 0 && t < 0.02) }' &&
         [ "$(field motors_on_again_ms "$out")" = -1.000 ] && [ -n "$af" ] && [ $((af & 0x2)) -ne 0 ]; then
         ok "estop-race at instruction $n of hal_motors_write: drivers off ${off} ms after the edge, for good"
     else
