@@ -169,6 +169,8 @@ $(TESTDIR)/test_control:      $(call test_obj,$(UT_CTL) $(UT_RNG))
 $(TESTDIR)/test_monitor:      $(call test_obj,$(UT_CTL))
 $(TESTDIR)/test_app:          $(call test_obj,$(UT_APP))
 $(TESTDIR)/test_protocol:     $(call test_obj,hal/protocol.c $(UT_RNG))
+$(TESTDIR)/test_usart:        $(call test_obj,drivers/usart.c)
+$(TESTDIR)/obj/tests-host/test_usart.o $(TESTDIR)/obj/drivers/usart.o: TEST_CFLAGS += -Idrivers
 $(TESTDIR)/test_oracle:       $(call test_obj,$(UT_ORACLE))
 $(TESTDIR)/test_plant:        $(call test_obj,$(UT_PLANT))
 $(TESTDIR)/test_params_file:  $(call test_obj,$(UT_PARAMS))

@@ -72,8 +72,10 @@ size_t usart_read(struct usart *u, uint8_t *out, size_t max)
         u->rx_tail = head;
         return 0u;
     }
+    /* By count, not by position: a full ring (head back at the tail) is read whole. */
+    const uint32_t avail = written - u->rx_read;
     size_t n = 0;
-    while (u->rx_tail != head && n < max) {
+    while (n < avail && n < max) {
         out[n++] = u->rx_buf[u->rx_tail];
         u->rx_tail = (u->rx_tail + 1u) % ring;
     }
