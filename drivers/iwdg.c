@@ -13,6 +13,10 @@ uint32_t iwdg_start(uint32_t timeout_min_us)
         ticks = 4095u;
     }
     DBGMCU->APB1_FZ |= DBGMCU_APB1_FZ_IWDG_STOP | DBGMCU_APB1_FZ_TIM7_STOP;
+    /* Re-programmed while running (a HIL session): an update still in
+     * progress would ignore the new values (PVU, RVU). */
+    for (uint32_t i = 0; i < 100000u && IWDG->SR != 0u; i++) {
+    }
     IWDG->KR = IWDG_KR_START;
     IWDG->KR = IWDG_KR_UNLOCK;
     IWDG->PR = 0u; /* /4 */

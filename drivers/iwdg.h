@@ -41,8 +41,10 @@ DRIVERS_CHECK_OFFSET(struct dbgmcu_regs, APB2_FZ, 0x0C);
 /**
  * Start the watchdog with a timeout of at least @p timeout_min_us at the
  * fastest LSI (prescaler /4); frozen while a debugger halts the core.
- * @return the reload value used (1..4095). Once started it cannot be stopped.
- * Context: init. The waits for the register updates are bounded.
+ * @return the reload value used (1..4095). Once started it cannot be stopped;
+ * called again, it takes the new timeout (after any update in progress).
+ * Context: init, or main to re-program it. The waits for the register updates
+ * are bounded.
  */
 uint32_t iwdg_start(uint32_t timeout_min_us);
 
