@@ -63,6 +63,11 @@ void hal_encoders_read(uint16_t counts[HAL_NJOINT], uint8_t *index_flags,
 
 void hal_motors_write(const float duty[HAL_NMOTOR])
 {
+    if (fake_hal.hil_hold) {
+        fake_hal.held_writes++; /* as the boards: zero compares, no enable */
+        hal_motors_off();
+        return;
+    }
     if (hal_estop_active()) {
         hal_motors_off();
         return;
@@ -77,6 +82,15 @@ void hal_motors_off(void)
     memset(fake_hal.duty, 0, sizeof(fake_hal.duty));
     fake_hal.drivers_enabled = false;
     fake_hal.motor_offs++;
+}
+
+void hal_hil_power_hold(bool hold)
+{
+    fake_hal.hil_hold = hold;
+    fake_hal.hil_hold_calls++;
+    if (hold) {
+        hal_motors_off();
+    }
 }
 
 void hal_motors_emergency_off(void)
@@ -107,6 +121,11 @@ size_t hal_link_read(uint8_t *out, size_t max)
     memcpy(out, &fake_hal.rx[fake_hal.rx_pos], n);
     fake_hal.rx_pos += n;
     return n;
+}
+
+uint32_t hal_link_rx_overruns(void)
+{
+    return fake_hal.rx_overruns;
 }
 
 bool hal_link_write(const uint8_t *data, size_t len)
@@ -165,12 +184,26 @@ uint32_t hal_boot_count(void)
     return fake_hal.boot_count;
 }
 
-bool hal_fault_record_take(struct hal_fault_record *out)
+bool hal_fault_record_read(struct hal_fault_record *out)
 {
-    /* Its one caller, app_main(), does not run on the host: the tests give
-     * app_init() the record themselves. */
-    (void)out;
-    return false;
+    /* app_main() does not run on the host: the tests give app_init() the
+     * record themselves, and read it back here to see it kept. */
+    if (!fake_hal.record_held) {
+        return false;
+    }
+    *out = fake_hal.record;
+    return true;
+}
+
+void hal_fault_record_clear(void)
+{
+    fake_hal.record_held = false;
+    fake_hal.record_clears++;
+}
+
+struct hal_breadcrumbs *hal_breadcrumbs(void)
+{
+    return &fake_hal.crumbs;
 }
 
 uint32_t hal_lock_tick(void)

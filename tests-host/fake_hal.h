@@ -31,8 +31,12 @@ struct fake_hal {
     bool drivers_enabled;
     unsigned motor_writes;
     unsigned motor_offs;
+    bool hil_hold;                   /**< hal_hil_power_hold()'s state */
+    unsigned hil_hold_calls;         /**< its calls */
+    unsigned held_writes;            /**< hal_motors_write() calls refused by the hold */
     uint8_t rx[FAKE_HAL_LINK_BYTES]; /**< bytes the board will receive */
     size_t rx_len, rx_pos;
+    uint32_t rx_overruns;            /**< hal_link_rx_overruns() */
     uint8_t tx[FAKE_HAL_LINK_BYTES]; /**< bytes the board sent */
     size_t tx_len;
     size_t tx_room; /**< refuse writes beyond this many bytes in total */
@@ -46,7 +50,11 @@ struct fake_hal {
     unsigned triggers;
     hal_tick_fn tick; /**< hal_tick_attach(): hal_tick_trigger() runs it at once */
     void *tick_ctx;
-    uint32_t boot_count; /**< hal_boot_count() */
+    uint32_t boot_count;            /**< hal_boot_count() */
+    struct hal_fault_record record; /**< hal_fault_record_read() while record_held */
+    bool record_held;
+    unsigned record_clears;        /**< hal_fault_record_clear() calls */
+    struct hal_breadcrumbs crumbs; /**< hal_breadcrumbs() */
 };
 
 extern struct fake_hal fake_hal;

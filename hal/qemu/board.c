@@ -91,6 +91,11 @@ void hal_motors_emergency_off(void)
 {
 }
 
+void hal_hil_power_hold(bool hold)
+{
+    (void)hold; /* no power stage: every duty goes back in PROTO_HIL_OUTPUT only */
+}
+
 bool hal_estop_active(void)
 {
     return false; /* the simulated e-stop is a flag of each sample */
@@ -108,6 +113,11 @@ size_t hal_link_read(uint8_t *out, size_t max)
         semihost_exit(0u); /* the host closed the link: the run is over */
     }
     return n;
+}
+
+uint32_t hal_link_rx_overruns(void)
+{
+    return 0u; /* semihosting loses no byte */
 }
 
 bool hal_link_write(const uint8_t *data, size_t len)

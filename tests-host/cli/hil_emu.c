@@ -34,7 +34,6 @@ _Static_assert(offsetof(struct ctl_inputs, command) == LAYOUT_CTL_INPUTS_COMMAND
 
 /* The board's wiring (docs/board.md): joint k's encoder on TIMx, the tick on TIM7. */
 static const unsigned encoder_timer[6] = {1u, 8u, 2u, 3u, 4u, 5u};
-#define TICK_IRQ 55u /* TIM7 */
 
 /* The tick's new compares take effect at the PWM timers' next update (their
  * preload, one 20 kHz period at most): the power stage's duties for the
@@ -54,6 +53,8 @@ static const struct {
     {"hse-fail", HIL_EMU_INJECT_HSE_FAIL},
     {"rx-flood", HIL_EMU_INJECT_RX_FLOOD},
     {"halt", HIL_EMU_INJECT_HALT},
+    {"estop-race", HIL_EMU_INJECT_ESTOP_RACE},
+    {"rx-stall", HIL_EMU_INJECT_RX_STALL},
 };
 
 bool hil_emu_parse_inject(const char *text, enum hil_emu_inject *kind, double *at_s)
@@ -134,9 +135,33 @@ static bool write_step(struct hil_emu *e, const struct oclog_step *st)
     return oclog_write_step(e->log, &st->sample, &st->output);
 }
 
+/* The race's edge came: the injection's clock starts there (called before
+ * anything is timed from it). */
+static void race_fired(struct hil_emu *e)
+{
+    uint64_t at_ps = 0;
+    if (e->race_armed && f407emu_pin_at_fired(e->emu, &at_ps)) {
+        e->race_armed = false;
+        e->inject_ps = at_ps;
+    }
+}
+
+/* HIL mode: the power stage as the pins have it, counted (the session must
+ * never enable it, whatever the steps compute). */
+static void watch_hil_pins(struct hil_emu *e)
+{
+    struct f407emu_motors m;
+    f407emu_motors(e->emu, &m);
+    e->pins.checks++;
+    e->pins.enable_on += m.enable ? 1u : 0u;
+    e->pins.compare_on += m.compare_set ? 1u : 0u;
+    e->pins.edges = m.enable_edges;
+}
+
 /* One control tick has returned: read it as a probe would, log it. */
 static int take_tick(struct hil_emu *e)
 {
+    race_fired(e);
     struct ctl_inputs in;
     struct ctl_outputs out;
     uint32_t app_faults = 0, cycles = 0;
@@ -191,6 +216,18 @@ static int take_tick(struct hil_emu *e)
         e->events.detect_ms = ms_since_injection(e);
         e->events.first_app_fault = app_faults & ~e->app_faults_at_inject;
     }
+    if (e->samples) {
+        watch_hil_pins(e);
+    }
+    struct f407emu_motors pins;
+    f407emu_motors(e->emu, &pins);
+    if (pins.enable_edges == e->edges_last + 1u && e->edge_last_ps != 0u) {
+        const uint64_t gap = pins.enable_edge_ps - e->edge_last_ps;
+        e->edge_gap_max_ps = gap > e->edge_gap_max_ps ? gap : e->edge_gap_max_ps;
+    }
+    /* This tick's edge, or none: a tick that did not drive ends the chain. */
+    e->edge_last_ps = pins.enable_edges == e->edges_last + 1u ? pins.enable_edge_ps : 0u;
+    e->edges_last = pins.enable_edges;
     e->last_out = out;
     e->last_app_faults = app_faults;
     e->last_motors_on = motors_on != 0u;
@@ -265,8 +302,8 @@ static int take_reset(struct hil_emu *e)
         e->events.reset_ms = ms_since_injection(e);
     }
     /* The stall was the old boot's; the new one takes its tick again. */
-    f407emu_irq_block(e->emu, TICK_IRQ, false);
-    f407emu_watch_irq(e->emu, TICK_IRQ);
+    f407emu_irq_block(e->emu, HIL_EMU_TICK_IRQ, false);
+    f407emu_watch_irq(e->emu, HIL_EMU_TICK_IRQ);
     /* The controller restarts at its boot: the replay must restart it too,
      * from the counts app_init() read, which the first tick's entry still
      * finds in app_storage (take_boot_counts). */
@@ -363,6 +400,7 @@ int hil_emu_open(struct hil_emu *e, struct hil_link *link, const char *elf, uint
 {
     memset(e, 0, sizeof(*e));
     e->events.reset_ms = e->events.motors_off_ms = e->events.motors_on_again_ms = -1.0;
+    e->events.enable_off_ms = -1.0;
     e->events.detect_ms = -1.0;
     e->inject = inject;
     e->inject_at_s = inject_at_s;
@@ -388,7 +426,7 @@ int hil_emu_open(struct hil_emu *e, struct hil_link *link, const char *elf, uint
                  "%s: no app_storage or ctl_telemetry symbol (not the F407 image?)", elf);
         return -1;
     }
-    f407emu_watch_irq(e->emu, TICK_IRQ);
+    f407emu_watch_irq(e->emu, HIL_EMU_TICK_IRQ);
     e->link = link;
     /* Boot until the first control tick has run: the link is set up by then
      * (bytes sent to a USART without its baud are lost, as on a board). */
@@ -435,6 +473,9 @@ static int wait_emulated(struct hil_link *link, uint8_t type, struct proto_frame
         if (hil_emu_run(e, deadline, true) != 0) {
             snprintf(link->error, sizeof(link->error), "%s", e->error);
             return -1;
+        }
+        if (e->samples) {
+            watch_hil_pins(e);
         }
     }
 }
@@ -535,9 +576,13 @@ static void watch_motors(struct hil_emu *e)
     if (!e->injected) {
         return;
     }
+    race_fired(e);
     struct f407emu_motors m;
     f407emu_motors(e->emu, &m);
     const bool on = motors_driven(&m);
+    if (!m.enable && e->events.enable_off_ms < 0.0) {
+        e->events.enable_off_ms = ms_since_injection(e);
+    }
     if (!on && e->events.motors_off_ms < 0.0) {
         e->events.motors_off_ms = ms_since_injection(e);
     } else if (on && e->events.motors_off_ms >= 0.0 && e->events.motors_on_again_ms < 0.0) {
@@ -590,7 +635,7 @@ static int inject_now(struct hil_emu *e, double t_s)
         return 0;
     }
     const uint64_t now = f407emu_time_ps(e->emu);
-    if (!e->injected && t_s >= e->inject_at_s) {
+    if (!e->injected && !e->race_armed && t_s >= e->inject_at_s) {
         e->injected = true;
         e->inject_ps = now;
         e->app_faults_at_inject = e->last_app_faults;
@@ -605,20 +650,37 @@ static int inject_now(struct hil_emu *e, double t_s)
             return 0;
         }
         case HIL_EMU_INJECT_TICK_STALL:
-            f407emu_irq_block(e->emu, TICK_IRQ, true);
+            f407emu_irq_block(e->emu, HIL_EMU_TICK_IRQ, true);
             return 0;
         case HIL_EMU_INJECT_RX_FLOOD:
             e->flood_end_ps = now + (uint64_t)(HIL_EMU_RX_FLOOD_S * 1e12);
+            break;
+        case HIL_EMU_INJECT_RX_STALL:
+            e->flood_end_ps = now + (uint64_t)(HIL_EMU_RX_STALL_S * 1e12);
+            f407emu_thread_stall(e->emu, true);
+            e->thread_stalled = true;
             break;
         case HIL_EMU_INJECT_HALT:
             f407emu_debug_halt(e->emu, true);
             e->halted = true;
             return 0;
+        case HIL_EMU_INJECT_ESTOP_RACE: {
+            /* Timed from the edge itself (race_fired()), inside the next
+             * driving tick's hal_motors_write. */
+            const uint32_t fn = f407emu_symbol(e->emu, "hal_motors_write");
+            if (fn == 0u) {
+                return fail(e, "estop-race: the image has no hal_motors_write symbol");
+            }
+            e->race_armed = true;
+            f407emu_pin_at(e->emu, fn, e->race_insns, 'E', 4u, true);
+            return 0;
+        }
         default:
             return 0;
         }
     }
-    if (e->inject == HIL_EMU_INJECT_RX_FLOOD && now < e->flood_end_ps) {
+    if ((e->inject == HIL_EMU_INJECT_RX_FLOOD || e->inject == HIL_EMU_INJECT_RX_STALL) &&
+        now < e->flood_end_ps) {
         /* One period's worth of random bytes at the link's full rate. */
         struct f407emu_stats st;
         f407emu_stats(e->emu, &st);
@@ -630,6 +692,10 @@ static int inject_now(struct hil_emu *e, double t_s)
             junk[i] = (uint8_t)flood_next(e);
         }
         f407emu_uart_send(e->emu, junk, len);
+    }
+    if (e->thread_stalled && (double)(now - e->inject_ps) >= HIL_EMU_RX_STALL_MAIN_S * 1e12) {
+        f407emu_thread_stall(e->emu, false);
+        e->thread_stalled = false;
     }
     if (e->halted && (double)(now - e->inject_ps) >= HIL_EMU_HALT_S * 1e12) {
         f407emu_debug_halt(e->emu, false);
@@ -654,8 +720,10 @@ int hil_emu_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, stru
         f407emu_encoder_move(e->emu, encoder_timer[k], edges, index_after);
     }
     memcpy(e->last_counts, in->counts, sizeof(e->last_counts));
-    /* The e-stop loop as the plant has it (the sim's estop injection opens it). */
-    if (e->inject != HIL_EMU_INJECT_ESTOP_PULSE || e->injected) {
+    /* The e-stop loop as the plant has it (the sim's estop injection opens it);
+     * the race's opening stays. */
+    if ((e->inject != HIL_EMU_INJECT_ESTOP_PULSE || e->injected) &&
+        e->inject != HIL_EMU_INJECT_ESTOP_RACE) {
         f407emu_pin_set(e->emu, 'E', 4u, (in->flags & MONITOR_INPUT_ESTOP) != 0u);
     }
     if (in->command.seq != e->last_command_seq) {
@@ -695,7 +763,9 @@ int hil_emu_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, stru
     }
     if (!ticked || e->ticks == before) {
         e->events.ticks_missing++;
-    } else if (run_until(e, f407emu_time_ps(e->emu) + PWM_SETTLE_PS, false, false, NULL) != 0) {
+    } else if ((watching ? run_watched(e, f407emu_time_ps(e->emu) + PWM_SETTLE_PS, false, NULL)
+                         : run_until(e, f407emu_time_ps(e->emu) + PWM_SETTLE_PS, false, false,
+                                     NULL)) != 0) {
         snprintf(link->error, sizeof(link->error), "%s", e->error);
         return -1;
     }

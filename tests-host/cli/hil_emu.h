@@ -29,18 +29,27 @@ enum hil_emu_inject {
     HIL_EMU_INJECT_HSE_FAIL,    /**< the crystal never starts (from power-on) */
     HIL_EMU_INJECT_RX_FLOOD,    /**< 1 s of random bytes on the link at full baud */
     HIL_EMU_INJECT_HALT,        /**< a debugger halts the core for 50 ms */
+    HIL_EMU_INJECT_RX_STALL,    /**< the link flooded for 0.1 s, the main loop stalled for its
+                                     first 15 ms: the DMA ring overtaken with no read between */
+    HIL_EMU_INJECT_ESTOP_RACE,  /**< the e-stop loop opens (and stays open) at an exact
+                                     instruction of hal_motors_write (race_insns) */
 };
 
-#define HIL_EMU_ESTOP_PULSE_S 0.0003
-#define HIL_EMU_RX_FLOOD_S    1.0
-#define HIL_EMU_HALT_S        0.05
-#define HIL_EMU_BOOT_MAX_PS   1000000000000ull /**< the first tick must come within 1 s */
+#define HIL_EMU_TICK_IRQ        55u /**< the control tick's interrupt: TIM7 (docs/board.md) */
+#define HIL_EMU_ESTOP_PULSE_S   0.0003
+#define HIL_EMU_RX_FLOOD_S      1.0
+#define HIL_EMU_HALT_S          0.05
+#define HIL_EMU_RX_STALL_S      0.1
+#define HIL_EMU_RX_STALL_MAIN_S 0.015
+#define HIL_EMU_BOOT_MAX_PS     1000000000000ull /**< the first tick must come within 1 s */
 
 /** What a board-level injection did, measured at the pins (-1: never). */
 struct hil_emu_events {
     double reset_ms;      /**< the first reset after the injection */
     double motors_off_ms; /**< the first moment every output was off (enable low or all duty 0) */
     double motors_on_again_ms; /**< driven again after that, without a new command */
+    double enable_off_ms;      /**< the first moment the drivers' effective enable (the board's
+                                    monostable) was off */
     uint32_t resets;
     uint32_t ticks_missing;   /**< sim steps that found no control tick */
     uint32_t app_faults_end;  /**< the firmware's APP_FAULT_* bits at the end */
@@ -72,6 +81,11 @@ struct hil_emu {
     double insns_sum;
     uint32_t insns_max;
     uint32_t insns_n;
+    /* The enable's pulses: the longest time between the edges of two driving
+     * ticks in a row, against the monostable's shortest time (docs/board.md). */
+    uint32_t edges_last;
+    uint64_t edge_last_ps;
+    uint64_t edge_gap_max_ps;
     uint32_t last_command_seq;
     long sim_step;
     enum hil_emu_inject inject;
@@ -91,7 +105,19 @@ struct hil_emu {
     uint64_t step_end_ps;   /**< when the last sim step's part of the run ended */
     bool await_boot_counts; /**< reset: the next tick's entry gives app_init()'s counts */
     bool halted;
+    bool thread_stalled;
     bool stall_released;
+    uint32_t race_insns; /**< estop-race: instructions into hal_motors_write */
+    bool race_armed;
+    /** HIL mode on the emulated board (hil --emulate --samples yes): HIL_START
+     * and HIL_SAMPLEs over USART3; the pins are checked at every tick. */
+    bool samples;
+    struct hil_emu_pins {
+        uint32_t checks;     /**< ticks and steps at which the pins were read */
+        uint32_t enable_on;  /**< of them with the drivers' effective enable on */
+        uint32_t compare_on; /**< of them with a PWM compare not zero */
+        uint32_t edges;      /**< PD4's rising edges since power-on */
+    } pins;
     uint64_t flood_end_ps, flood_next_ps;
     uint32_t flood_rng;
     char error[240];

@@ -257,8 +257,19 @@ struct f407emu {
     unsigned watch_exc;
     uint32_t irq_insns_last;
     bool debug_halted;
+    bool thread_stalled; /**< f407emu_thread_stall(): thread mode does not run */
     uint32_t resets;
     uint32_t last_reset_cause;
+
+    /* f407emu_pin_at(): a pin driven at an instruction, one shot. */
+    struct core_pin_at {
+        bool armed, entered, fired;
+        uint32_t pc, after, count;
+        char port;
+        unsigned pin;
+        bool level;
+        uint64_t fired_ps;
+    } pin_at;
 
     /* USART3's transmitted bytes, taken from the chip at each event. */
     uint8_t *tx_buf;

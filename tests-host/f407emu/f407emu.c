@@ -14,6 +14,7 @@ void f407emu_options_default(struct f407emu_options *opt)
 {
     opt->hse_hz = 8000000u;
     opt->lsi_hz = 32000u;
+    opt->enable_hold_ps = F407EMU_ENABLE_HOLD_PS;
     opt->trace_access = false;
 }
 
@@ -240,14 +241,39 @@ void f407emu_encoder_move(struct f407emu *emu, unsigned timer_no, int32_t edges,
     emu_chip_encoder_move(emu->chip, timer_no, edges, index_after_edges);
 }
 
+void f407emu_pin_reset(struct f407emu *emu)
+{
+    emu->reset_request = true; /* RCC sets PINRSTF at every reset: alone, it is the pin */
+}
+
 void f407emu_motors(const struct f407emu *emu, struct f407emu_motors *out)
 {
     emu_chip_motors(emu->chip, out);
 }
 
+void f407emu_set_enable_hold(struct f407emu *emu, uint64_t hold_ps)
+{
+    emu_chip_set_enable_hold(emu->chip, hold_ps);
+}
+
 void f407emu_pin_set(struct f407emu *emu, char port, unsigned pin, bool level)
 {
     emu_chip_pin_set(emu->chip, port, pin, level);
+}
+
+void f407emu_pin_at(struct f407emu *emu, uint32_t pc, uint32_t after_insns, char port, unsigned pin,
+                    bool level)
+{
+    emu->pin_at = (struct core_pin_at){
+        .armed = true, .pc = pc, .after = after_insns, .port = port, .pin = pin, .level = level};
+}
+
+bool f407emu_pin_at_fired(const struct f407emu *emu, uint64_t *at_ps)
+{
+    if (emu->pin_at.fired && at_ps != NULL) {
+        *at_ps = emu->pin_at.fired_ps;
+    }
+    return emu->pin_at.fired;
 }
 
 bool f407emu_pin_get(const struct f407emu *emu, char port, unsigned pin)
@@ -275,6 +301,12 @@ size_t f407emu_uart_recv(struct f407emu *emu, uint8_t *out, size_t max)
 void f407emu_debug_halt(struct f407emu *emu, bool halted)
 {
     emu->debug_halted = halted;
+}
+
+void f407emu_thread_stall(struct f407emu *emu, bool stalled)
+{
+    emu->thread_stalled = stalled;
+    core_request_stop(emu);
 }
 
 void f407emu_irq_block(struct f407emu *emu, unsigned irq, bool blocked)

@@ -19,6 +19,8 @@
 #include <stdint.h>
 
 #define F407EMU_PS_PER_S 1000000000000ull
+/** The driver board's enable monostable, nominal (docs/board.md): 1.5 ms. */
+#define F407EMU_ENABLE_HOLD_PS 1500000000ull
 
 struct f407emu;
 
@@ -26,6 +28,10 @@ struct f407emu_options {
     uint32_t hse_hz;   /**< the crystal: 8000000; 0 = it never starts (hse-fail) */
     uint32_t lsi_hz;   /**< the watchdog's LSI, 17000..47000 (default 32000) */
     bool trace_access; /**< print every peripheral access to stderr (debugging) */
+    /** The driver board's enable: a retriggerable monostable on PD4's rising
+     * edges (docs/board.md), on for this long after each; 0 = PD4's level
+     * itself (the static enable the board had before). Default 1.5 ms. */
+    uint64_t enable_hold_ps;
 };
 
 void f407emu_options_default(struct f407emu_options *opt);
@@ -96,14 +102,32 @@ void f407emu_encoder_move(struct f407emu *emu, unsigned timer_no, int32_t edges,
 
 /** The four motor outputs as the power stage sees them (docs/board.md). */
 struct f407emu_motors {
-    float duty[4];    /**< compare / (ARR + 1), signed by the direction pin (high: negative) */
-    bool enable;      /**< PD4 driven high as an output */
-    bool pwm_running; /**< TIM9 and TIM12 counting with their outputs enabled */
+    float duty[4];         /**< compare / (ARR + 1), signed by the direction pin (high: negative) */
+    bool enable;           /**< the drivers' effective enable: the monostable's output, which a
+                                rising edge of PD4 (an output) retriggers (enable_hold_ps) */
+    bool enable_pin;       /**< PD4 driven high as an output */
+    uint32_t enable_edges; /**< PD4's rising edges (as an output) since power-on */
+    uint64_t enable_edge_ps; /**< the last of them, model time */
+    bool compare_set;        /**< a PWM compare (preload or active) of the four is not zero */
+    bool pwm_running;        /**< TIM9 and TIM12 counting with their outputs enabled */
 };
 void f407emu_motors(const struct f407emu *emu, struct f407emu_motors *out);
 
+/** Change the driver board's enable monostable (f407emu_options.enable_hold_ps; 0: static). */
+void f407emu_set_enable_hold(struct f407emu *emu, uint64_t hold_ps);
+
 /** Drive an input pin (port 'A'..'E', pin 0..15) to @p level. */
 void f407emu_pin_set(struct f407emu *emu, char port, unsigned pin, bool level);
+/**
+ * Drive input pin @p port @p pin to @p level at an exact instruction: once
+ * the core next enters the code at @p pc (an address in flash, Thumb bit
+ * ignored) and has executed @p after_insns more instructions, just before the
+ * next one, outside f407emu_call(). One shot; f407emu_pin_at_fired() says
+ * whether it has happened and when.
+ */
+void f407emu_pin_at(struct f407emu *emu, uint32_t pc, uint32_t after_insns, char port, unsigned pin,
+                    bool level);
+bool f407emu_pin_at_fired(const struct f407emu *emu, uint64_t *at_ps);
 /** The level on a pin as the chip drives it (output) or as it is driven (input). */
 bool f407emu_pin_get(const struct f407emu *emu, char port, unsigned pin);
 
@@ -112,8 +136,21 @@ void f407emu_uart_send(struct f407emu *emu, const uint8_t *data, size_t len);
 /** Take up to @p max bytes that USART3 has transmitted. */
 size_t f407emu_uart_recv(struct f407emu *emu, uint8_t *out, size_t max);
 
+/**
+ * The reset button: NRST pulled low. The next f407emu_run() resets the chip
+ * and the core as a system reset does, with PINRSTF alone in RCC_CSR (SRAM,
+ * so .noinit, survives), and reports F407EMU_STOP_RESET if asked.
+ */
+void f407emu_pin_reset(struct f407emu *emu);
+
 /** A debugger halts (true) or resumes (false) the core; DBGMCU's freeze bits apply. */
 void f407emu_debug_halt(struct f407emu *emu, bool halted);
+
+/**
+ * While @p stalled, thread mode (the main loop) executes nothing, as if it
+ * hung: model time goes on and interrupts are still taken (a stalled main loop).
+ */
+void f407emu_thread_stall(struct f407emu *emu, bool stalled);
 
 /** While true, the NVIC never takes IRQ @p irq (a stalled control tick). */
 void f407emu_irq_block(struct f407emu *emu, unsigned irq, bool blocked);

@@ -4,8 +4,12 @@
 #    crystal fails (the fault raised, the timers set from the clock that runs);
 #  - closed loop: the circle and the ellipse against `omnicaster sim` on the
 #    same run (rms within 2 %), each log replayed bit for bit;
-#  - every board injection (estop-pulse, tick-stall, hse-fail, rx-flood, halt),
-#    with what the board must do at its pins;
+#  - every board injection (estop-pulse, estop-race, tick-stall, hse-fail,
+#    rx-flood, rx-stall, halt),
+#    with what the board must do at its pins (the drivers' enable is the driver
+#    board's monostable, retriggered by the tick's pulses on PD4);
+#  - a HIL session (HIL_START, HIL_SAMPLEs over USART3, 50 ms host latency):
+#    the power stage held off, no watchdog reset;
 #  - a watchdog reset, reported at the next boot; a stack overflow caught by
 #    the MPU guard (MemManage) in the F407 crash-test image and reported at the
 #    next boot; a wrong register write failing the run with its name and PC.
@@ -67,6 +71,37 @@ else
     bad "stack overflow on the emulated F407: $out"
 fi
 
+# ---- The fault record: kept across pin resets until a CLEAR_FAULT -------------
+# The crash image's record (MemManage at boot 1) and a watchdog reset's (the
+# first boot's tick stalled): each reported on every GET_INFO of two more
+# boots (the reset button), with its interlock in STATUS, naming the boot
+# that crashed; gone after a CLEAR_FAULT, and after one more reset too.
+check_record() { # what image stall kind fault_bit
+    out=$("$bin" info --emulate "$2" --stall-tick "$3" --pin-resets 2 --clear-fault yes \
+        --status yes 2>&1)
+    reports=$(echo "$out" | grep -c "^fault_report: .* kind=$4 .*crashed_boot=1 ")
+    held=$(echo "$out" | grep "^status:" | head -n 3 | grep -c "app_faults=.*")
+    boots=$(echo "$out" | grep "^info:" | sed -n 's/.* boot_count=\([0-9]*\).*/\1/p' | tr '\n' ' ')
+    faults=$(echo "$out" | grep "^status:" | sed -n 's/.*app_faults=\(0x[0-9a-f]*\).*/\1/p' | tr '\n' ' ')
+    # The fault bit in the first three STATUS (boots 2, 3, 4), not in the last two.
+    i=0
+    bits=ok
+    for v in $faults; do
+        i=$((i + 1))
+        if [ $i -le 3 ]; then [ $((v & $5)) -ne 0 ] || bits=bad; else [ $((v & $5)) -eq 0 ] || bits=bad; fi
+    done
+    if [ "$reports" = 3 ] && [ "$held" = 3 ] && [ "$boots" = "2 3 4 4 5 " ] && [ $i = 5 ] &&
+        [ "$bits" = ok ] &&
+        echo "$out" | grep -q "^clear_fault: result=0" &&
+        [ "$(echo "$out" | grep -c '^fault_report: none')" = 2 ]; then
+        ok "$1: reported at boots 2, 3, 4 (two pin resets) with crashed_boot=1, app_faults $faults; cleared for good"
+    else
+        bad "$1: $out"
+    fi
+}
+check_record "stack overflow record" "$crash" no exception 0x100
+check_record "watchdog record" "$elf" yes watchdog 0x200
+
 # ---- Closed loop against the host simulation ---------------------------------
 # The F407 tick's budget: the controller's 2000 instructions (docs/step-cost.md,
 # held on QEMU by check_pil.sh) plus 300 for what only this board executes in
@@ -90,6 +125,14 @@ for traj in circle ellipse; do
     else
         bad "$traj: rms_pos_mm ${e:-none} emulated against ${s:-none} on the host"
     fi
+    # The enable's pulses come once a tick: the longest gap between two must stay
+    # under the driver board's monostable at its shortest (1.275 ms, docs/board.md).
+    gap=$(field enable_gap_max_us "$emu")
+    if [ -n "$gap" ] && awk -v g="$gap" 'BEGIN { exit !(g > 500 && g < 1275) }'; then
+        ok "$traj: the longest gap between two enable pulses ${gap} us, under the monostable's 1275 us"
+    else
+        bad "$traj: enable_gap_max_us=${gap:-none} (1275 us at most)"
+    fi
     insns=$(field isr_insns_max "$emu")
     if [ -n "$insns" ] && [ "$insns" -gt 100 ] && [ "$insns" -le "$f407_budget" ]; then
         ok "$traj: control tick isr_insns_max=$insns (emulator's count) within $f407_budget"
@@ -112,8 +155,10 @@ out=$("$bin" hil --emulate "$elf" --velocity -1,0.5,-2 --stop-at 1.5 --duration 
     --out "$tmp/ramp.oclog" 2>&1)
 insns=$(field isr_insns_max "$out")
 rep=$("$bin" replay "$tmp/ramp.oclog" --check 2>&1)
-if [ -n "$insns" ] && [ "$insns" -le "$f407_budget" ] && echo "$rep" | grep -q " mismatches=0"; then
-    ok "ramp with a STOP: isr_insns_max=$insns within $f407_budget, $rep"
+gap=$(field enable_gap_max_us "$out")
+if [ -n "$insns" ] && [ "$insns" -le "$f407_budget" ] && echo "$rep" | grep -q " mismatches=0" &&
+    [ -n "$gap" ] && awk -v g="$gap" 'BEGIN { exit !(g > 500 && g < 1275) }'; then
+    ok "ramp with a STOP: isr_insns_max=$insns within $f407_budget, enable_gap_max_us=$gap, $rep"
 else
     bad "ramp with a STOP: $out; $rep"
 fi
@@ -137,6 +182,23 @@ if [ -n "$off" ] && awk -v t="$off" 'BEGIN { exit !(t >= 0 && t < 0.05) }' &&
 else
     bad "estop-pulse: $out"
 fi
+# The e-stop loop opens inside hal_motors_write, N instructions after its entry
+# (between its e-stop check and the enable edge, and during the compares'
+# writes; the emulator drives PE4 before that instruction): the drivers are off
+# at once (the handler forces the zero compares in with an update event), not
+# driven on until the next tick (1 ms, measured with the old hal_motors_write).
+for n in 10 40 80 120; do
+    out=$("$bin" hil --emulate "$elf" --velocity 0,0.3,0 $start --duration 0.7 \
+        --inject estop-race@0.5 --race-insn $n --out "$tmp/race.oclog" 2>&1)
+    off=$(field motors_off_ms "$out")
+    af=$(field app_faults "$out")
+    if [ -n "$off" ] && awk -v t="$off" 'BEGIN { exit !(t >= 0 && t < 0.02) }' &&
+        [ "$(field motors_on_again_ms "$out")" = -1.000 ] && [ -n "$af" ] && [ $((af & 0x2)) -ne 0 ]; then
+        ok "estop-race at instruction $n of hal_motors_write: drivers off ${off} ms after the edge, for good"
+    else
+        bad "estop-race at instruction $n: $out"
+    fi
+done
 # The control interrupt stops: the watchdog resets the board, the motors stay off,
 # and the next boot reports the watchdog.
 out=$(run_inject tick-stall@0.5 1.2)
@@ -149,6 +211,23 @@ if [ "$(field fault "$out")" = watchdog-reset ] && [ "$(field resets "$out")" = 
     ok "tick-stall: watchdog reset ${reset} ms after the stall, motors off from $(field motors_off_ms "$out") ms, APP_FAULT_WATCHDOG at the next boot"
 else
     bad "tick-stall: $out"
+fi
+# The dynamic enable: no tick, no pulse, so the driver board's monostable drops
+# the drivers within its 1.5 ms, long before the watchdog's reset.
+eoff=$(field enable_off_ms "$out")
+if [ -n "$eoff" ] && awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
+    ok "tick-stall: the drivers' enable (the monostable) off ${eoff} ms after the stall"
+else
+    bad "tick-stall: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
+fi
+# The watchdog's record names where the hung boot was: the velocity mode (3),
+# the last tick's count, the main loop asleep (6) as the tick stopped.
+if [ "$(field report_kind "$out")" = 2 ] && [ "$(field report_crashed_boot "$out")" = 1 ] &&
+    [ "$(field report_tick_mode "$out")" = 3 ] && [ "$(field report_main_stage "$out")" = 6 ] &&
+    [ "$(field report_tick_step "$out")" -gt 400 ]; then
+    ok "tick-stall: the watchdog record: boot 1, mode velocity, tick $(field report_tick_step "$out"), main loop stage 6 (asleep)"
+else
+    bad "tick-stall: the watchdog record: $out"
 fi
 out=$("$bin" replay "$tmp/inject.oclog" --check 2>&1)
 if echo "$out" | grep -q " mismatches=0" && echo "$out" | grep -q "boots=1"; then
@@ -182,18 +261,53 @@ fi
 # A second of random bytes at full baud: no crash, no motion lost beyond a stop.
 out=$(run_inject rx-flood@0.5 2)
 echo "check_emu: rx-flood: $out"
-if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ]; then
-    ok "rx-flood: the board kept running (no reset): fault=$(field fault "$out")"
+fw=$(field fw_rx_overruns "$out")
+if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ] && [ -n "$fw" ] &&
+    [ "$fw" = "$(field rx_overruns "$out")" ]; then
+    ok "rx-flood: the board kept running (no reset): fault=$(field fault "$out"); STATUS rx_overruns=$fw, the emulator's ORE count $(field rx_overruns "$out")"
 else
     bad "rx-flood: $out"
+fi
+# The main loop stalls for 15 ms while the link is flooded: the DMA ring (512
+# bytes, 11 ms at full rate) is overtaken with no read between, and counted.
+# (LSI 17 kHz: the watchdog's 22 ms outlast the stall.)
+out=$("$bin" hil --emulate "$elf" --velocity 0,0.3,0 $start --duration 2 --lsi-hz 17000 \
+    --inject rx-stall@0.5 --out "$tmp/inject.oclog" 2>&1)
+echo "check_emu: rx-stall: $out"
+fw=$(field fw_rx_overruns "$out")
+if [ "$(field resets "$out")" = 0 ] && [ -n "$fw" ] && [ "$fw" -ge 1 ] &&
+    [ "$(field ticks_missing "$out")" = 0 ]; then
+    ok "rx-stall: the ring overtaken while the main loop stood 15 ms: STATUS rx_overruns=$fw"
+else
+    bad "rx-stall: $out"
 fi
 # A debugger halt of 50 ms.
 out=$(run_inject halt@0.5 1.5)
 echo "check_emu: halt: $out"
-if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ]; then
-    ok "halt: no watchdog reset while halted (DBGMCU freeze), motors_off_ms=$(field motors_off_ms "$out")"
+eoff=$(field enable_off_ms "$out")
+if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ] && [ -n "$eoff" ] &&
+    awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
+    ok "halt: no watchdog reset while halted (DBGMCU freeze); the drivers' enable off ${eoff} ms after the halt (the monostable, no more pulses)"
 else
-    bad "halt: $out"
+    bad "halt: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
+fi
+
+# ---- HIL mode on the emulated board: the power stage held off ----------------
+# HIL_START and HIL_SAMPLEs over USART3, 50 ms of host latency on every frame
+# (a USB-serial adapter's): the steps compute duties (max_duty), but the board
+# never pulses the enable, every compare stays zero, and the watchdog waits.
+out=$("$bin" hil --emulate "$elf" --samples yes --velocity 0,0.3,0 --duration 0.04 \
+    --host-latency-ms 50 --out "$tmp/samples.oclog" 2>&1)
+echo "check_emu: HIL session: $out"
+md=$(field max_duty "$out")
+if [ "$(field steps "$out")" = 40 ] && [ "$(field resets "$out")" = 0 ] &&
+    [ "$(field hil_enable_edges "$out")" = 0 ] && [ "$(field hil_enable_on "$out")" = 0 ] &&
+    [ "$(field hil_compare_on "$out")" = 0 ] && [ "${out#*hil_pin_checks=}" != "$out" ] &&
+    [ "$(field hil_pin_checks "$out")" -gt 40 ] && [ -n "$md" ] &&
+    awk -v d="$md" 'BEGIN { exit !(d > 0) }'; then
+    ok "HIL session, 50 ms host latency: 40 samples, no reset, max_duty=$md computed, the enable never pulsed and every compare zero at $(field hil_pin_checks "$out") checks"
+else
+    bad "HIL session: $out"
 fi
 
 # A host whose frames come 150 ms late, but every 20 ms: the board homes and
@@ -222,5 +336,7 @@ expect_bad "--lsi-hz out of range" "17000 to 47000" "$bin" hil --emulate "$elf" 
 expect_bad "info --lsi-hz out of range" "17000 to 47000" "$bin" info --emulate "$elf" --lsi-hz 5
 expect_bad "--profile on QEMU" "need --emulate" "$bin" hil --qemu "$elf" --trajectory circle \
     --profile "$tmp/p" --out "$tmp/x.oclog"
+expect_bad "--samples on QEMU" "needs --emulate" "$bin" hil --qemu "$elf" --trajectory circle \
+    --samples yes --out "$tmp/x.oclog"
 
 finish "check_emu: all $lib_checks checks passed"
