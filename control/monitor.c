@@ -322,3 +322,12 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
     }
     return faults;
 }
+
+void monitor_link_open(struct monitor *m, struct monitor_config *config, float timeout_s)
+{
+    config->link_timeout_s = timeout_s;
+    if (m->limits.dt_s > 0.0f) {
+        m->limits.link_steps = steps_of(timeout_s, m->limits.dt_s);
+    }
+    m->link_count = 1u; /* armed, no period of silence */
+}

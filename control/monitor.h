@@ -192,4 +192,12 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
                          const float torque_nm[ACTUATOR_NPOWERED], bool outputs_finite,
                          float limit_scale);
 
+/**
+ * A session opens (docs/protocol.md): the link timeout becomes @p timeout_s
+ * (in @p config and, when they are made, in the limits: no step remakes
+ * them), and the link timer arms with no period of silence.
+ * Context: main, with the control step held off.
+ */
+void monitor_link_open(struct monitor *m, struct monitor_config *config, float timeout_s);
+
 #endif /* OMNICASTER_MONITOR_H */

@@ -83,6 +83,28 @@ static bool motion_kind(uint8_t kind)
 /* The command of a step that takes none: CTL_CMD_NONE, every field zero. */
 static const struct ctl_command no_command;
 
+/*
+ * Why the controller refused the command this step took (ctl_step()'s
+ * command_status says only "value", "mode" or "kind"): read from the
+ * controller as the step left it. Not inlined: a refusal's path only.
+ */
+__attribute__((noinline)) static uint8_t refusal_reason(const struct app *app,
+                                                        const struct ctl_outputs *out)
+{
+    if (out->command_status != CTL_COMMAND_REJECTED_MODE) {
+        return PROTO_REASON_BAD_FIELD; /* a value, or an unknown kind */
+    }
+    if (out->faults != 0u) {
+        return PROTO_REASON_FAULT_LATCHED;
+    }
+    const uint8_t kind = app->in.command.kind;
+    if ((kind == CTL_CMD_TRAJECTORY || kind == CTL_CMD_VELOCITY) &&
+        (out->status & CTL_STATUS_HOMED) == 0u) {
+        return PROTO_REASON_NOT_HOMED;
+    }
+    return PROTO_REASON_MODE;
+}
+
 void app_control_tick(struct app *app)
 {
     const uint32_t t0 = hal_cycles();
@@ -105,9 +127,13 @@ void app_control_tick(struct app *app)
             flags |= MONITOR_INPUT_TEST_NAN; /* fault injection, HIL mode only */
         }
         if (app->hil_init_pending) {
+            /* A restart clears no fault: one latched since HIL_START (which
+             * takes none) stays, and the controller starts in IDLE with it. */
+            const uint32_t kept = app->ctl.faults;
             const struct proto_hil_start *st = &app->hil_start;
             ctl_init(&app->ctl, &app->config, in->counts, st->pose,
                      st->phi_known != 0u ? st->phi_rad : NULL);
+            app->ctl.faults = kept;
             in->command.seq = 0u; /* the restarted controller's last_seq */
             app->hil_init_pending = false;
         }
@@ -137,12 +163,20 @@ void app_control_tick(struct app *app)
     } else if (app->mailbox.seq != app->mailbox_done_seq) {
         const uint8_t kind = app->mailbox.kind;
         /* Motion waits for a clear; a clear waits for rest and a released e-stop. */
-        const bool refused = ((faults & APP_FAULTS_NO_MOTION) != 0u && motion_kind(kind)) ||
-                             (kind == CTL_CMD_CLEAR_FAULT &&
-                              (app->ctl.mode != CTL_MODE_IDLE || !hal_estop_release()));
-        if (refused) {
-            /* Done now: the main loop, which reads both, cannot run within the tick. */
+        uint8_t reason = PROTO_REASON_NONE;
+        if ((faults & APP_FAULTS_NO_MOTION) != 0u && motion_kind(kind)) {
+            reason = PROTO_REASON_FAULT_LATCHED;
+        } else if (kind == CTL_CMD_CLEAR_FAULT) {
+            if (app->ctl.mode != CTL_MODE_IDLE) {
+                reason = PROTO_REASON_NOT_IDLE;
+            } else if (!hal_estop_release()) {
+                reason = PROTO_REASON_ESTOP;
+            }
+        }
+        if (reason != PROTO_REASON_NONE) {
+            /* Done now: the main loop, which reads them, cannot run within the tick. */
             app->mailbox_done_status = CTL_COMMAND_REJECTED_MODE;
+            app->mailbox_done_reason = reason;
             app->mailbox_done_seq = app->mailbox.seq;
         } else {
             took_mailbox = true;
@@ -177,6 +211,9 @@ void app_control_tick(struct app *app)
         /* The mailbox cannot change within the tick (the main loop writes it
          * with the tick held off). */
         app->mailbox_done_status = out->command_status;
+        if (out->command_status != CTL_COMMAND_ACCEPTED) {
+            app->mailbox_done_reason = refusal_reason(app, out);
+        }
         app->mailbox_done_seq = app->mailbox.seq;
     }
 
@@ -216,14 +253,21 @@ static void send(struct app *app, uint8_t type, const uint8_t *payload, size_t l
     }
 }
 
-static void send_ack(struct app *app, uint8_t type, uint8_t seq, uint8_t result)
+static void send_ack_to(struct app *app, uint8_t type, uint8_t frame_seq, uint32_t cmd_seq,
+                        uint8_t result, uint8_t reason)
 {
     if (result != PROTO_OK) {
         app->rx_rejected++;
     }
-    const struct proto_ack ack = {type, seq, result};
+    const struct proto_ack ack = {type, frame_seq, result, reason, cmd_seq};
     uint8_t payload[PROTO_PAYLOAD_MAX];
     send(app, PROTO_ACK, payload, proto_pack_ack(&ack, payload));
+}
+
+/* The answer to the frame being handled (app->rx_*). */
+static void send_ack(struct app *app, uint8_t result, uint8_t reason)
+{
+    send_ack_to(app, app->rx_type, app->rx_frame_seq, app->rx_cmd_seq, result, reason);
 }
 
 static void send_info(struct app *app)
@@ -247,21 +291,67 @@ static bool gain_ok(float g, float max)
     return g == g && g >= 0.0f && g <= max; /* g == g: not NaN */
 }
 
-/* Post a command for the tick; its ACK follows when the tick has taken it. */
-static void post_command(struct app *app, const struct proto_frame *f, const struct ctl_command *c)
+static bool stop_kind(uint8_t kind)
 {
-    if (app->ack_pending) {
-        send_ack(app, f->type, f->seq, PROTO_REFUSED); /* one command in flight at a time */
+    return kind == CTL_CMD_STOP || kind == CTL_CMD_IDLE;
+}
+
+static uint8_t ack_result(uint8_t status)
+{
+    switch (status) {
+    case CTL_COMMAND_ACCEPTED:
+        return PROTO_OK;
+    case CTL_COMMAND_REJECTED_MODE:
+        return PROTO_REFUSED;
+    default:
+        return PROTO_BAD_VALUE;
+    }
+}
+
+/* The ACK of the mailbox's command once a tick has taken it. */
+static void send_done_ack(struct app *app)
+{
+    if (app->ack_pending && app->mailbox_done_seq == app->mailbox.seq) {
+        app->ack_pending = false;
+        const uint8_t result = ack_result(app->mailbox_done_status);
+        send_ack_to(app, app->ack_type, app->ack_frame_seq, app->ack_cmd_seq, result,
+                    result == PROTO_OK ? PROTO_REASON_NONE : app->mailbox_done_reason);
+    }
+}
+
+/*
+ * Post a command for the tick; its ACK follows when the tick has taken it.
+ * The newest command wins: one that no tick took yet is replaced and answered
+ * SUPERSEDED, except that a STOP or IDLE waiting for its tick gives way only
+ * to another STOP or IDLE (which carries it out: its ACK is OK), and a
+ * command that is neither is refused meanwhile. @p ack false: the board's
+ * own command (a new session's stop), answered to nobody.
+ */
+static void post_command(struct app *app, const struct ctl_command *c, bool ack)
+{
+    send_done_ack(app); /* a command taken already is answered first */
+    const bool stop = stop_kind(c->kind);
+    const uint32_t saved = hal_lock_tick();
+    /* Under the lock: the tick cannot take the old command meanwhile. */
+    const bool replaced = app->mailbox.seq != app->mailbox_done_seq;
+    if (replaced && stop_kind(app->mailbox.kind) && !stop) {
+        hal_unlock_tick(saved);
+        send_ack(app, PROTO_REFUSED, PROTO_REASON_STOP_PENDING);
         return;
     }
-    const uint32_t saved = hal_lock_tick();
     const uint32_t seq = app->mailbox.seq + 1u;
     app->mailbox = *c;
     app->mailbox.seq = seq;
     hal_unlock_tick(saved);
-    app->ack_pending = true;
-    app->ack_type = f->type;
-    app->ack_frame_seq = f->seq;
+    if (replaced && app->ack_pending) {
+        send_ack_to(app, app->ack_type, app->ack_frame_seq, app->ack_cmd_seq,
+                    app->ack_stop ? PROTO_OK : PROTO_SUPERSEDED, PROTO_REASON_NONE);
+    }
+    app->ack_pending = ack;
+    app->ack_stop = stop;
+    app->ack_type = app->rx_type;
+    app->ack_frame_seq = app->rx_frame_seq;
+    app->ack_cmd_seq = app->rx_cmd_seq;
 }
 
 static bool finite(float x)
@@ -277,6 +367,24 @@ static bool hil_start_ok(const struct proto_hil_start *st)
         }
     }
     return st->phi_known <= 1u;
+}
+
+/*
+ * Why HIL_START is refused now, or PROTO_REASON_NONE: only in IDLE with no
+ * command waiting, and with no latched fault (a restart clears none).
+ */
+static uint8_t hil_start_refusal(const struct app *app)
+{
+    if (app->hil) {
+        return PROTO_REASON_HIL_ACTIVE;
+    }
+    if (app->ctl.mode != CTL_MODE_IDLE || app->ack_pending) {
+        return PROTO_REASON_NOT_IDLE;
+    }
+    if ((app->faults & APP_FAULTS_NO_MOTION) != 0u || app->ctl.faults != 0u) {
+        return PROTO_REASON_FAULT_LATCHED;
+    }
+    return PROTO_REASON_NONE;
 }
 
 /* The step as the log and the host see it: its inputs as applied, ctl_step's
@@ -332,57 +440,189 @@ __attribute__((noinline)) static void send_hil_output(struct app *app)
     send(app, PROTO_HIL_OUTPUT, payload, proto_pack_hil_output(&h, payload));
 }
 
-/* Not inlined: each handler's buffers stay out of app_poll's frame. */
-__attribute__((noinline)) static void handle_frame(struct app *app, const struct proto_frame *f)
+/* A 32-bit mixer (the finaliser of MurmurHash3): every input bit moves every output bit. */
+static uint32_t mix32(uint32_t x)
 {
+    x ^= x >> 16;
+    x *= 0x85EBCA6Bu;
+    x ^= x >> 13;
+    x *= 0xC2B2AE35u;
+    x ^= x >> 16;
+    return x;
+}
+
+/*
+ * OPEN_SESSION: a new session ends the old one. Its id mixes the boot count,
+ * the opens since boot, the cycle counter and the host's nonce, so that it
+ * differs at every open and every boot; never 0, never the last one's.
+ */
+static void open_session(struct app *app, const struct proto_frame *f)
+{
+    struct proto_open_session m;
+    if (!proto_unpack_open_session(f, &m)) {
+        send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
+        return;
+    }
+    const uint32_t timeout_ms =
+        m.command_timeout_ms == 0u ? PROTO_COMMAND_TIMEOUT_DEFAULT_MS : m.command_timeout_ms;
+    if (timeout_ms < PROTO_COMMAND_TIMEOUT_MIN_MS || timeout_ms > PROTO_COMMAND_TIMEOUT_MAX_MS) {
+        send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_BAD_FIELD);
+        return;
+    }
+    if (app->session_id != 0u && app->ctl.mode != CTL_MODE_IDLE) {
+        /* The old session's motion ends in a controlled stop. */
+        struct ctl_command stop;
+        __builtin_memset(&stop, 0, sizeof(stop));
+        stop.kind = CTL_CMD_STOP;
+        post_command(app, &stop, false);
+    }
+    const uint32_t old = app->session_id;
+    app->session_opens++;
+    uint32_t id = mix32(hal_boot_count() * 0x9E3779B9u ^
+                        mix32(app->session_opens ^ mix32(hal_cycles() ^ mix32(m.host_nonce))));
+    while (id == 0u || id == old) {
+        id = mix32(id + 1u);
+    }
+    app->session_id = id;
+    app->session_seq = 0u;
+    app->command_timeout_ms = (uint16_t)timeout_ms;
+    /* The monitor's link timeout is the session's command timeout, armed now. */
+    const uint32_t saved = hal_lock_tick();
+    monitor_link_open(&app->ctl.monitor, &app->config.monitor, (float)timeout_ms * 0.001f);
+    hal_unlock_tick(saved);
+    const struct proto_session answer = {m.host_nonce, id, (uint16_t)timeout_ms};
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    send(app, PROTO_SESSION, payload, proto_pack_session(&answer, payload));
+}
+
+/*
+ * The session check of a host frame: PROTO_REASON_NONE when it belongs to
+ * the open session with a fresh cmd_seq (a HIL_SAMPLE: the session only).
+ * Stale and foreign frames are counted here.
+ */
+static uint8_t session_check(struct app *app, uint8_t type, const struct proto_session_ref *ref)
+{
+    if (app->session_id == 0u) {
+        return PROTO_REASON_NO_SESSION;
+    }
+    if (ref->session_id != app->session_id) {
+        app->rx_foreign++;
+        return PROTO_REASON_FOREIGN;
+    }
+    if (type != PROTO_HIL_SAMPLE && ref->cmd_seq <= app->session_seq) {
+        app->rx_stale++;
+        return PROTO_REASON_STALE;
+    }
+    return PROTO_REASON_NONE;
+}
+
+/* HIL_STOP: back to the periodic tick on the board's own encoders, the
+ * controller restarted in IDLE at rest at the origin, steering unknown (as at
+ * boot), every latched fault kept. */
+static void hil_stop(struct app *app)
+{
+    if (!app->hil) {
+        send_ack(app, PROTO_REFUSED, PROTO_REASON_NOT_HIL);
+        return;
+    }
+    const uint32_t saved = hal_lock_tick();
+    app->hil = false;
+    app->hil_init_pending = false;
+    app->hil_output_ready = false;
+    struct ctl_inputs *in = &app->in;
+    hal_encoders_read(in->counts, &in->index_flags, in->index_counts);
+    const uint32_t kept = app->ctl.faults;
+    const float pose[3] = {0.0f, 0.0f, 0.0f};
+    ctl_init(&app->ctl, &app->config, in->counts, pose, NULL);
+    app->ctl.faults = kept;
+    in->command.seq = 0u;
+    hal_unlock_tick(saved);
+    if (!hal_tick_start(app->rate_hz)) {
+        send_ack(app, PROTO_REFUSED, PROTO_REASON_MODE);
+        return;
+    }
+    send_ack(app, PROTO_OK, PROTO_REASON_NONE);
+}
+
+/* Not inlined: each handler's buffers stay out of app_poll's frame. */
+__attribute__((noinline)) static void handle_frame(struct app *app, struct proto_frame *f)
+{
+    app->rx_type = f->type;
+    app->rx_frame_seq = f->seq;
+    app->rx_cmd_seq = 0u;
+    if (f->type == PROTO_OPEN_SESSION) {
+        open_session(app, f);
+        return;
+    }
+    if (proto_session_prefix_len(f->type) != 0u) {
+        /* The session reference off the front: f is the message from here on. */
+        struct proto_session_ref ref;
+        if (!proto_split_session(f, &ref, f)) {
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
+            return;
+        }
+        app->rx_cmd_seq = ref.cmd_seq;
+        const uint8_t verdict = session_check(app, f->type, &ref);
+        if (verdict != PROTO_REASON_NONE) {
+            /* STOP and IDLE are never refused: whatever their session and seq. */
+            struct proto_command m;
+            if (f->type != PROTO_COMMAND || !proto_unpack_command(f, &m) || !stop_kind(m.kind)) {
+                send_ack(app, PROTO_REFUSED, verdict);
+                return;
+            }
+        } else if (f->type != PROTO_HIL_SAMPLE) {
+            /* Fresh in the open session: the one counter moves on, and the
+             * frame is a sign of life for the link monitor. */
+            app->session_seq = ref.cmd_seq;
+            app->heard = true;
+        }
+    }
     struct ctl_command cmd;
     __builtin_memset(&cmd, 0, sizeof(cmd));
     switch (f->type) {
     case PROTO_HEARTBEAT:
         if (f->len != 0u) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
-            return;
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
         }
-        app->heard = true;
         return;
     case PROTO_COMMAND: {
         struct proto_command m;
         if (!proto_unpack_command(f, &m)) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
         if (m.kind == CTL_CMD_NONE || m.kind == CTL_CMD_CLEAR_FAULT) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_VALUE); /* clearing has its own message */
+            /* clearing has its own message */
+            send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_BAD_FIELD);
             return;
         }
-        app->heard = true; /* a command is a sign of life too */
         cmd.kind = m.kind;
         cmd.trajectory = m.trajectory;
         cmd.semi_x_m = m.semi_x_m;
         cmd.semi_y_m = m.semi_y_m;
         cmd.period_s = m.period_s;
         __builtin_memcpy(cmd.velocity, m.velocity, sizeof(cmd.velocity));
-        post_command(app, f, &cmd);
+        post_command(app, &cmd, true);
         return;
     }
     case PROTO_CLEAR_FAULT:
         if (f->len != 0u) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
         cmd.kind = CTL_CMD_CLEAR_FAULT;
-        post_command(app, f, &cmd);
+        post_command(app, &cmd, true);
         return;
     case PROTO_SET_GAINS: {
         struct proto_gains g;
         if (!proto_unpack_gains(f, &g)) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
         for (int a = 0; a < 3; a++) {
             if (!gain_ok(g.kp_1_s2[a], APP_GAIN_KP_MAX_1_S2) ||
                 !gain_ok(g.kv_1_s[a], APP_GAIN_KV_MAX_1_S)) {
-                send_ack(app, f->type, f->seq, PROTO_BAD_VALUE);
+                send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_GAIN_RANGE);
                 return;
             }
         }
@@ -390,26 +630,26 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
         __builtin_memcpy(app->config.gains.kp_1_s2, g.kp_1_s2, sizeof(g.kp_1_s2));
         __builtin_memcpy(app->config.gains.kv_1_s, g.kv_1_s, sizeof(g.kv_1_s));
         hal_unlock_tick(saved);
-        send_ack(app, f->type, f->seq, PROTO_OK);
+        send_ack(app, PROTO_OK, PROTO_REASON_NONE);
         return;
     }
     case PROTO_SET_TELEMETRY: {
         if (f->len != 2u) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
         const uint32_t ticks = (uint32_t)f->payload[0] | (uint32_t)f->payload[1] << 8;
         if (ticks > APP_TELEMETRY_MAX_TICKS) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_VALUE);
+            send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_BAD_FIELD);
             return;
         }
         app->telemetry_ticks = ticks;
-        send_ack(app, f->type, f->seq, PROTO_OK);
+        send_ack(app, PROTO_OK, PROTO_REASON_NONE);
         return;
     }
     case PROTO_GET_INFO:
         if (f->len != 0u) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
         send_info(app);
@@ -420,15 +660,16 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
     case PROTO_HIL_START: {
         struct proto_hil_start st;
         if (!proto_unpack_hil_start(f, &st)) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
         if (!hil_start_ok(&st)) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_VALUE);
+            send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_BAD_FIELD);
             return;
         }
-        if (app->ctl.mode != CTL_MODE_IDLE || app->ack_pending) {
-            send_ack(app, f->type, f->seq, PROTO_REFUSED);
+        const uint8_t refused = hil_start_refusal(app);
+        if (refused != PROTO_REASON_NONE) {
+            send_ack(app, PROTO_REFUSED, refused);
             return;
         }
         hal_tick_stop();
@@ -437,17 +678,24 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
         app->hil_init_pending = true;
         app->hil = true;
         hal_unlock_tick(saved);
-        send_ack(app, f->type, f->seq, PROTO_OK);
+        send_ack(app, PROTO_OK, PROTO_REASON_NONE);
         return;
     }
+    case PROTO_HIL_STOP:
+        if (f->len != 0u) {
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
+            return;
+        }
+        hil_stop(app);
+        return;
     case PROTO_HIL_SAMPLE: {
         struct proto_hil_sample hs;
         if (!proto_unpack_hil_sample(f, &hs)) {
-            send_ack(app, f->type, f->seq, PROTO_BAD_LENGTH);
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
         if (!app->hil) {
-            send_ack(app, f->type, f->seq, PROTO_REFUSED);
+            send_ack(app, PROTO_REFUSED, PROTO_REASON_NOT_HIL);
             return;
         }
         const uint32_t saved = hal_lock_tick();
@@ -463,20 +711,8 @@ __attribute__((noinline)) static void handle_frame(struct app *app, const struct
         return;
     }
     default:
-        send_ack(app, f->type, f->seq, PROTO_UNKNOWN);
+        send_ack(app, PROTO_UNKNOWN, PROTO_REASON_NONE);
         return;
-    }
-}
-
-static uint8_t ack_result(uint8_t status)
-{
-    switch (status) {
-    case CTL_COMMAND_ACCEPTED:
-        return PROTO_OK;
-    case CTL_COMMAND_REJECTED_MODE:
-        return PROTO_REFUSED;
-    default:
-        return PROTO_BAD_VALUE;
     }
 }
 
@@ -523,6 +759,8 @@ __attribute__((noinline)) static void send_status(struct app *app, uint32_t tick
         .overruns = app->overruns,
         .stack_free_bytes = hal_stack_free_bytes(),
         .app_faults = app->faults,
+        .rx_stale = app->rx_stale,
+        .rx_foreign = app->rx_foreign,
     };
     uint8_t payload[PROTO_PAYLOAD_MAX];
     send(app, PROTO_STATUS, payload, proto_pack_status(&s, payload));
@@ -547,10 +785,7 @@ void app_poll(struct app *app)
         total += n;
     }
     send_hil_output(app);
-    if (app->ack_pending && app->mailbox_done_seq == app->mailbox.seq) {
-        app->ack_pending = false;
-        send_ack(app, app->ack_type, app->ack_frame_seq, ack_result(app->mailbox_done_status));
-    }
+    send_done_ack(app);
     if (app->fault_report_pending) {
         uint8_t payload[PROTO_PAYLOAD_MAX];
         const size_t len = proto_pack_fault_report(&app->fault_report, payload);

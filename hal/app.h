@@ -79,6 +79,7 @@ struct app {
     volatile uint32_t faults;             /**< APP_FAULT_*; written by the tick only (after init) */
     volatile uint32_t mailbox_done_seq;   /**< the last mailbox seq the tick took (and done) */
     volatile uint8_t mailbox_done_status; /**< its enum ctl_command_status */
+    volatile uint8_t mailbox_done_reason; /**< its enum proto_reason when refused */
     uint32_t overruns;
     /* The last step in place: ctl_step() reads in and writes out here, so the
      * tick copies neither; the main loop reads them under hal_lock_tick()
@@ -116,12 +117,26 @@ struct app {
     uint32_t rx_rejected;
     uint32_t tx_dropped;
     bool ack_pending;
+    bool ack_stop; /**< the command in the mailbox is a STOP or IDLE */
     uint8_t ack_type;
     uint8_t ack_frame_seq;
+    uint32_t ack_cmd_seq;
     bool fault_report_pending;
     struct proto_fault_report fault_report;
 
     struct ctl_config config; /**< gains change only under hal_lock_tick() */
+
+    /* The host's session (docs/protocol.md, Sessions): main loop only. */
+    uint32_t session_id;         /**< 0: none open */
+    uint32_t session_seq;        /**< the last cmd_seq accepted in it */
+    uint16_t command_timeout_ms; /**< its command timeout (the monitor's link timeout) */
+    uint32_t session_opens;      /**< since boot, mixed into every id */
+    uint32_t rx_stale;           /**< frames with a cmd_seq not above the last accepted */
+    uint32_t rx_foreign;         /**< frames of another session */
+    /* The frame being handled, for its ACK. */
+    uint8_t rx_type;
+    uint8_t rx_frame_seq;
+    uint32_t rx_cmd_seq;
 };
 
 /** The one instance. */

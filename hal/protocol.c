@@ -33,9 +33,12 @@ size_t proto_encode(uint8_t type, uint8_t seq, const uint8_t *payload, size_t le
     raw[len + 4u] = (uint8_t)(crc >> 8);
     const size_t n = len + PROTO_OVERHEAD;
 
+    /* The leading delimiter: whatever came before (line noise, a frame cut
+     * off) ends here, not in this frame. */
+    out[0] = 0u;
     /* COBS: each block starts with the distance to the next zero. */
-    size_t code_at = 0;
-    size_t w = 1;
+    size_t code_at = 1;
+    size_t w = 2;
     uint8_t code = 1;
     for (size_t i = 0; i < n; i++) {
         if (raw[i] == 0u) {
@@ -170,6 +173,96 @@ static void io_u32s(struct io *io, uint32_t *v, size_t count)
     }
 }
 
+size_t proto_session_prefix_len(uint8_t type)
+{
+    switch (type) {
+    case PROTO_HEARTBEAT:
+    case PROTO_COMMAND:
+    case PROTO_SET_GAINS:
+    case PROTO_CLEAR_FAULT:
+    case PROTO_SET_TELEMETRY:
+    case PROTO_HIL_START:
+    case PROTO_HIL_STOP:
+        return PROTO_SESSION_REF_LEN;
+    case PROTO_HIL_SAMPLE:
+        return 4u;
+    default:
+        return 0u;
+    }
+}
+
+static uint32_t get_u32(const uint8_t *b)
+{
+    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+}
+
+static void put_u32(uint8_t *b, uint32_t v)
+{
+    for (unsigned i = 0; i < 4u; i++) {
+        b[i] = (uint8_t)(v >> (8u * i));
+    }
+}
+
+bool proto_split_session(const struct proto_frame *f, struct proto_session_ref *ref,
+                         struct proto_frame *body)
+{
+    const size_t n = proto_session_prefix_len(f->type);
+    if (n == 0u || f->len < n) {
+        return false;
+    }
+    ref->session_id = get_u32(f->payload);
+    ref->cmd_seq = n == PROTO_SESSION_REF_LEN ? get_u32(&f->payload[4]) : 0u;
+    const uint8_t len = (uint8_t)(f->len - n);
+    body->type = f->type;
+    body->seq = f->seq;
+    /* Forward, byte by byte: @p body may be @p f itself. */
+    for (uint8_t i = 0; i < len; i++) {
+        body->payload[i] = f->payload[n + i];
+    }
+    body->len = len;
+    return true;
+}
+
+size_t proto_encode_session(uint8_t type, uint8_t seq, const struct proto_session_ref *ref,
+                            const uint8_t *payload, size_t len, uint8_t *out)
+{
+    const size_t n = proto_session_prefix_len(type);
+    if (len + n > PROTO_PAYLOAD_MAX) {
+        return 0;
+    }
+    uint8_t buf[PROTO_PAYLOAD_MAX];
+    put_u32(buf, ref->session_id);
+    if (n == PROTO_SESSION_REF_LEN) {
+        put_u32(&buf[4], ref->cmd_seq);
+    }
+    if (len > 0u) {
+        __builtin_memcpy(&buf[n], payload, len);
+    }
+    return proto_encode(type, seq, buf, n + len, out);
+}
+
+static void io_u16(struct io *io, uint16_t *v)
+{
+    uint8_t lo = (uint8_t)(*v & 0xFFu);
+    uint8_t hi = (uint8_t)(*v >> 8);
+    io_u8(io, &lo);
+    io_u8(io, &hi);
+    *v = (uint16_t)(lo | (uint16_t)(hi << 8));
+}
+
+static void io_open_session(struct io *io, struct proto_open_session *m)
+{
+    io_u32(io, &m->host_nonce);
+    io_u16(io, &m->command_timeout_ms);
+}
+
+static void io_session(struct io *io, struct proto_session *m)
+{
+    io_u32(io, &m->host_nonce);
+    io_u32(io, &m->session_id);
+    io_u16(io, &m->command_timeout_ms);
+}
+
 static void io_command(struct io *io, struct proto_command *m)
 {
     io_u8(io, &m->kind);
@@ -189,8 +282,10 @@ static void io_gains(struct io *io, struct proto_gains *m)
 static void io_ack(struct io *io, struct proto_ack *m)
 {
     io_u8(io, &m->type);
-    io_u8(io, &m->seq);
+    io_u8(io, &m->frame_seq);
     io_u8(io, &m->result);
+    io_u8(io, &m->reason);
+    io_u32(io, &m->cmd_seq);
 }
 
 static void io_telemetry(struct io *io, struct proto_telemetry *m)
@@ -225,6 +320,8 @@ static void io_status(struct io *io, struct proto_status *m)
     io_u32(io, &m->overruns);
     io_u32(io, &m->stack_free_bytes);
     io_u32(io, &m->app_faults);
+    io_u32(io, &m->rx_stale);
+    io_u32(io, &m->rx_foreign);
 }
 
 static void io_fault_report(struct io *io, struct proto_fault_report *m)
@@ -264,11 +361,7 @@ static void io_info(struct io *io, struct proto_info *m)
 static void io_u16s(struct io *io, uint16_t *v, size_t count)
 {
     for (size_t i = 0; i < count; i++) {
-        uint8_t lo = (uint8_t)(v[i] & 0xFFu);
-        uint8_t hi = (uint8_t)(v[i] >> 8);
-        io_u8(io, &lo);
-        io_u8(io, &hi);
-        v[i] = (uint16_t)(lo | (uint16_t)(hi << 8));
+        io_u16(io, &v[i]);
     }
 }
 
@@ -341,6 +434,8 @@ static void io_hil_output(struct io *io, struct proto_hil_output *m)
         return true;                                                                               \
     }
 
+PROTO_PACK(open_session, proto_open_session)
+PROTO_PACK(session, proto_session)
 PROTO_PACK(command, proto_command)
 PROTO_PACK(gains, proto_gains)
 PROTO_PACK(ack, proto_ack)
@@ -354,6 +449,8 @@ PROTO_PACK(hil_output, proto_hil_output)
 PROTO_UNPACK(hil_start, proto_hil_start, PROTO_HIL_START_LEN)
 PROTO_UNPACK(hil_sample, proto_hil_sample, PROTO_HIL_SAMPLE_LEN)
 PROTO_UNPACK(hil_output, proto_hil_output, PROTO_HIL_OUTPUT_LEN)
+PROTO_UNPACK(open_session, proto_open_session, PROTO_OPEN_SESSION_LEN)
+PROTO_UNPACK(session, proto_session, PROTO_SESSION_LEN)
 PROTO_UNPACK(command, proto_command, PROTO_COMMAND_LEN)
 PROTO_UNPACK(gains, proto_gains, PROTO_GAINS_LEN)
 PROTO_UNPACK(ack, proto_ack, PROTO_ACK_LEN)

@@ -2,10 +2,16 @@
  * The serial link's framing and messages (docs/protocol.md), shared by the
  * firmware and the host tools. Plain C: no hardware, no allocation.
  *
- * A frame on the wire is COBS(version, type, seq, payload..., crc16) + 0x00;
- * crc16 is CRC-16/CCITT-FALSE over version..payload, little-endian. The
- * zero byte delimits frames, so a receiver that starts mid-stream or loses
- * a byte resynchronises at the next zero.
+ * A frame on the wire is 0x00 + COBS(version, type, seq, payload..., crc16)
+ * + 0x00; crc16 is CRC-16/CCITT-FALSE over version..payload, little-endian.
+ * The zero byte delimits frames, so a receiver that starts mid-stream or
+ * loses a byte resynchronises at the next zero; the leading one ends any
+ * line noise before the frame, so noise cannot swallow it (a STOP). Two
+ * zeros in a row are an empty frame: ignored, not counted.
+ *
+ * Protocol 2 adds sessions (docs/protocol.md): OPEN_SESSION / SESSION, and
+ * every host frame that changes the board's state starts with the session
+ * id and a command sequence number (struct proto_session_ref).
  */
 #ifndef OMNICASTER_PROTOCOL_H
 #define OMNICASTER_PROTOCOL_H
@@ -14,29 +20,33 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define PROTO_VERSION     1u
+#define PROTO_VERSION     2u
 #define PROTO_PAYLOAD_MAX 160u
 /** Decoded bytes around the payload: version, type, seq, crc16. */
 #define PROTO_OVERHEAD 5u
-/** Largest frame on the wire: COBS adds one byte per 254, plus the delimiter. */
-#define PROTO_WIRE_MAX (PROTO_PAYLOAD_MAX + PROTO_OVERHEAD + 2u)
+/** Largest frame on the wire: COBS adds one byte per 254, plus the two delimiters. */
+#define PROTO_WIRE_MAX (PROTO_PAYLOAD_MAX + PROTO_OVERHEAD + 3u)
 
 /** Message types; 0x00-0x7F host to board, 0x80-0xFF board to host. */
 enum proto_type {
-    PROTO_HEARTBEAT = 0x01,     /**< empty: the host is alive */
-    PROTO_COMMAND = 0x02,       /**< struct proto_command */
-    PROTO_SET_GAINS = 0x03,     /**< struct proto_gains */
-    PROTO_CLEAR_FAULT = 0x04,   /**< empty */
-    PROTO_SET_TELEMETRY = 0x05, /**< u16 control ticks per telemetry frame, 0 = off */
+    /* "ref +": the payload starts with struct proto_session_ref (8 bytes). */
+    PROTO_HEARTBEAT = 0x01,     /**< ref only: the host is alive */
+    PROTO_COMMAND = 0x02,       /**< ref + struct proto_command */
+    PROTO_SET_GAINS = 0x03,     /**< ref + struct proto_gains */
+    PROTO_CLEAR_FAULT = 0x04,   /**< ref only */
+    PROTO_SET_TELEMETRY = 0x05, /**< ref + u16 control ticks per telemetry frame, 0 = off */
     PROTO_GET_INFO = 0x06,      /**< empty: answered by PROTO_INFO (and a pending fault report) */
-    PROTO_HIL_START = 0x07,     /**< struct proto_hil_start: samples from the link from now on */
-    PROTO_HIL_SAMPLE = 0x08,    /**< struct proto_hil_sample: exactly one control step */
+    PROTO_HIL_START = 0x07,     /**< ref + struct proto_hil_start: samples from the link */
+    PROTO_HIL_SAMPLE = 0x08,    /**< u32 session id + struct proto_hil_sample: one step */
+    PROTO_OPEN_SESSION = 0x09,  /**< struct proto_open_session: answered by PROTO_SESSION */
+    PROTO_HIL_STOP = 0x0A,      /**< ref only: back to the periodic tick and the encoders */
     PROTO_ACK = 0x80,           /**< struct proto_ack */
     PROTO_TELEMETRY = 0x81,     /**< struct proto_telemetry */
     PROTO_STATUS = 0x82,        /**< struct proto_status, once a second */
     PROTO_FAULT_REPORT = 0x83,  /**< struct proto_fault_report */
     PROTO_INFO = 0x84,          /**< struct proto_info */
     PROTO_HIL_OUTPUT = 0x85, /**< struct proto_hil_output: the step's inputs as applied, outputs */
+    PROTO_SESSION = 0x86,    /**< struct proto_session: the answer to OPEN_SESSION */
 };
 
 /** PROTO_ACK results. */
@@ -46,6 +56,29 @@ enum proto_result {
     PROTO_BAD_VALUE = 2,  /**< a value out of range or not finite: nothing changed */
     PROTO_REFUSED = 3,    /**< not allowed in the present state: nothing changed */
     PROTO_UNKNOWN = 4,    /**< unknown message type */
+    PROTO_SUPERSEDED = 5, /**< a newer command replaced it before a control tick took it */
+};
+
+/** PROTO_ACK reasons: why a frame was not taken (0 with PROTO_OK and plain errors). */
+enum proto_reason {
+    PROTO_REASON_NONE = 0,
+    PROTO_REASON_NO_SESSION = 1,     /**< no session is open */
+    PROTO_REASON_FOREIGN = 2,        /**< another session's id (counted rx_foreign) */
+    PROTO_REASON_STALE = 3,          /**< cmd_seq not above the last accepted (rx_stale) */
+    PROTO_REASON_NOT_AT_REST = 4,    /**< the robot is not at rest (CTL_STATUS_AT_REST) */
+    PROTO_REASON_NOT_IDLE = 5,       /**< only in IDLE */
+    PROTO_REASON_FAULT_LATCHED = 6,  /**< a latched fault refuses motion until CLEAR_FAULT */
+    PROTO_REASON_ESTOP = 7,          /**< the e-stop is open */
+    PROTO_REASON_NOT_HOMED = 8,      /**< the steering angles are not known yet */
+    PROTO_REASON_OVER_SPEED = 9,     /**< a motor's speed limit (ctl_velocity_check) */
+    PROTO_REASON_GAIN_RANGE = 10,    /**< a gain <= 0, not finite or above its bound */
+    PROTO_REASON_UNDERDAMPED = 11,   /**< kv / (2 sqrt(kp)) below 0.5 */
+    PROTO_REASON_GAIN_TOO_FAST = 12, /**< sqrt(kp) above a tenth of the control rate */
+    PROTO_REASON_BAD_FIELD = 13,     /**< a field out of range or not finite */
+    PROTO_REASON_HIL_ACTIVE = 14,    /**< not while hardware in the loop runs */
+    PROTO_REASON_NOT_HIL = 15,       /**< only while hardware in the loop runs */
+    PROTO_REASON_MODE = 16,          /**< not in the controller's present mode */
+    PROTO_REASON_STOP_PENDING = 17,  /**< a STOP or IDLE waits for its control tick */
 };
 
 /** One decoded frame. */
@@ -90,7 +123,54 @@ size_t proto_encode(uint8_t type, uint8_t seq, const uint8_t *payload, size_t le
 /** CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF) of @p len bytes. */
 uint16_t proto_crc16(const uint8_t *data, size_t len);
 
+/**
+ * Bytes of session reference at the start of a host frame of @p type:
+ * 8 (struct proto_session_ref), 4 for PROTO_HIL_SAMPLE (the session id: its
+ * steps number the samples), 0 for the frames that need no session.
+ */
+size_t proto_session_prefix_len(uint8_t type);
+
 /* ---- Messages ------------------------------------------------------- */
+
+/** The session and freshness of a host frame (docs/protocol.md, Sessions). */
+struct proto_session_ref {
+    uint32_t session_id; /**< PROTO_SESSION's id; never 0 */
+    uint32_t cmd_seq;    /**< above the last accepted in the session: one counter for all types */
+};
+#define PROTO_SESSION_REF_LEN 8u
+
+/**
+ * Split a host frame into its session reference (proto_session_prefix_len()
+ * bytes; a HIL_SAMPLE's cmd_seq is 0) and @p body, the frame with the rest of
+ * the payload, for the message's proto_unpack_*(); @p body may be @p f (split
+ * in place). @return false when the frame is shorter than its reference (or
+ * the type carries none).
+ */
+bool proto_split_session(const struct proto_frame *f, struct proto_session_ref *ref,
+                         struct proto_frame *body);
+
+/**
+ * Encode a host frame of @p type: @p ref's proto_session_prefix_len() bytes,
+ * then @p payload, as proto_encode(). @return as proto_encode().
+ */
+size_t proto_encode_session(uint8_t type, uint8_t seq, const struct proto_session_ref *ref,
+                            const uint8_t *payload, size_t len, uint8_t *out);
+
+struct proto_open_session {
+    uint32_t host_nonce;         /**< the host's choice, echoed in PROTO_SESSION */
+    uint16_t command_timeout_ms; /**< 20..1000; 0 = PROTO_COMMAND_TIMEOUT_DEFAULT_MS */
+};
+#define PROTO_OPEN_SESSION_LEN           6u
+#define PROTO_COMMAND_TIMEOUT_MIN_MS     20u
+#define PROTO_COMMAND_TIMEOUT_MAX_MS     1000u
+#define PROTO_COMMAND_TIMEOUT_DEFAULT_MS 100u
+
+struct proto_session {
+    uint32_t host_nonce;         /**< OPEN_SESSION's, echoed */
+    uint32_t session_id;         /**< never 0; new at every open and every boot */
+    uint16_t command_timeout_ms; /**< the timeout in force (the default for 0) */
+};
+#define PROTO_SESSION_LEN 10u
 
 struct proto_command {
     uint8_t kind;       /**< enum ctl_command_kind */
@@ -109,11 +189,13 @@ struct proto_gains {
 #define PROTO_GAINS_LEN 24u
 
 struct proto_ack {
-    uint8_t type;   /**< the type acknowledged */
-    uint8_t seq;    /**< its seq */
-    uint8_t result; /**< enum proto_result */
+    uint8_t type;      /**< the type acknowledged */
+    uint8_t frame_seq; /**< its frame seq */
+    uint8_t result;    /**< enum proto_result */
+    uint8_t reason;    /**< enum proto_reason */
+    uint32_t cmd_seq;  /**< its session cmd_seq (0 for a frame without one) */
 };
-#define PROTO_ACK_LEN 3u
+#define PROTO_ACK_LEN 8u
 
 struct proto_telemetry {
     uint32_t tick;
@@ -146,8 +228,10 @@ struct proto_status {
     uint32_t overruns;    /**< control ticks that ran late */
     uint32_t stack_free_bytes;
     uint32_t app_faults;
+    uint32_t rx_stale;   /**< frames refused STALE (and stale STOP/IDLE, taken anyway) */
+    uint32_t rx_foreign; /**< frames refused FOREIGN (and foreign STOP/IDLE, taken anyway) */
 };
-#define PROTO_STATUS_LEN 40u
+#define PROTO_STATUS_LEN 48u
 
 struct proto_fault_report {
     uint32_t boot_count;
@@ -226,6 +310,8 @@ struct proto_hil_output {
 #define PROTO_HIL_OUTPUT_LEN 154u
 
 /* Pack into @p out (PROTO_PAYLOAD_MAX bytes); each returns the payload length. */
+size_t proto_pack_open_session(const struct proto_open_session *m, uint8_t *out);
+size_t proto_pack_session(const struct proto_session *m, uint8_t *out);
 size_t proto_pack_command(const struct proto_command *m, uint8_t *out);
 size_t proto_pack_gains(const struct proto_gains *m, uint8_t *out);
 size_t proto_pack_ack(const struct proto_ack *m, uint8_t *out);
@@ -238,6 +324,8 @@ size_t proto_pack_hil_sample(const struct proto_hil_sample *m, uint8_t *out);
 size_t proto_pack_hil_output(const struct proto_hil_output *m, uint8_t *out);
 
 /* Unpack a frame's payload; false when its length is not the message's. */
+bool proto_unpack_open_session(const struct proto_frame *f, struct proto_open_session *m);
+bool proto_unpack_session(const struct proto_frame *f, struct proto_session *m);
 bool proto_unpack_command(const struct proto_frame *f, struct proto_command *m);
 bool proto_unpack_gains(const struct proto_frame *f, struct proto_gains *m);
 bool proto_unpack_ack(const struct proto_frame *f, struct proto_ack *m);

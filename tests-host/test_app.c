@@ -19,6 +19,52 @@
 
 static struct app *app;
 static uint8_t host_seq;
+/* The test host's session: host_send() puts it on every frame that needs one. */
+static uint32_t session_id;
+static uint32_t cmd_seq; /* the last sent */
+/* The test host sends a heartbeat every 20 ticks in run() unless a test stops it. */
+static bool heartbeats = true;
+
+static void host_send(uint8_t type, const uint8_t *payload, size_t len)
+{
+    uint8_t wire[PROTO_WIRE_MAX];
+    size_t n;
+    if (proto_session_prefix_len(type) != 0u) {
+        const struct proto_session_ref ref = {session_id,
+                                              type == PROTO_HIL_SAMPLE ? 0u : ++cmd_seq};
+        n = proto_encode_session(type, host_seq++, &ref, payload, len, wire);
+    } else {
+        n = proto_encode(type, host_seq++, payload, len, wire);
+    }
+    assert_true(n > 0);
+    fake_hal_receive(wire, n);
+}
+
+/* Open a session with @p timeout_ms (0: the default) and take its id from the answer. */
+static struct proto_session open_session(uint16_t timeout_ms)
+{
+    static uint32_t nonce = 0x5EED0000u;
+    const struct proto_open_session m = {++nonce, timeout_ms};
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    host_send(PROTO_OPEN_SESSION, payload, proto_pack_open_session(&m, payload));
+    const size_t from = fake_hal.tx_len;
+    app_poll(app);
+    struct proto_parser p;
+    proto_parser_init(&p);
+    struct proto_session s;
+    memset(&s, 0, sizeof(s));
+    struct proto_frame f;
+    for (size_t i = from; i < fake_hal.tx_len; i++) {
+        if (proto_parser_feed(&p, fake_hal.tx[i], &f) && f.type == PROTO_SESSION) {
+            assert_true(proto_unpack_session(&f, &s));
+            assert_int_equal(s.host_nonce, nonce);
+            assert_true(s.session_id != 0u);
+            session_id = s.session_id;
+            cmd_seq = 0u;
+        }
+    }
+    return s;
+}
 
 static int setup(void **state)
 {
@@ -26,30 +72,32 @@ static int setup(void **state)
     fake_hal_reset();
     app = app_instance();
     assert_true(app_init(app, 1000, 0, 0, 0, NULL));
+    session_id = 0u;
+    cmd_seq = 0u;
+    heartbeats = true;
+    (void)open_session(0u);
+    assert_true(session_id != 0u);
     return 0;
 }
 
-static void host_send(uint8_t type, const uint8_t *payload, size_t len)
-{
-    uint8_t wire[PROTO_WIRE_MAX];
-    const size_t n = proto_encode(type, host_seq++, payload, len, wire);
-    assert_true(n > 0);
-    fake_hal_receive(wire, n);
-}
-
-static void send_command(uint8_t kind)
+/* @return the command's cmd_seq. */
+static uint32_t send_command(uint8_t kind)
 {
     struct proto_command c;
     memset(&c, 0, sizeof(c));
     c.kind = kind;
     uint8_t payload[PROTO_PAYLOAD_MAX];
     host_send(PROTO_COMMAND, payload, proto_pack_command(&c, payload));
+    return cmd_seq;
 }
 
 /* Run @p ticks control ticks, each followed by one main-loop pass. */
 static void run(int ticks)
 {
     for (int i = 0; i < ticks; i++) {
+        if (heartbeats && session_id != 0u && app->tick_count % 20u == 19u) {
+            host_send(PROTO_HEARTBEAT, NULL, 0);
+        }
         app_control_tick(app);
         app_poll(app);
     }
@@ -129,17 +177,91 @@ static void home_command_is_acked_after_the_tick_takes_it_and_drives_the_motors(
     assert_int_equal(last_ack(PROTO_COMMAND), PROTO_BAD_VALUE); /* size 0: out of range */
 }
 
-static void second_command_before_the_tick_is_refused_not_lost(void **state)
+/* The ACK the board sent for the frame of @p type sent with @p seq (result -1: none). */
+static int ack_for(uint8_t type, uint32_t seq, uint8_t *reason)
+{
+    struct proto_parser p;
+    proto_parser_init(&p);
+    int result = -1;
+    struct proto_frame f;
+    for (size_t i = 0; i < fake_hal.tx_len; i++) {
+        struct proto_ack a;
+        if (proto_parser_feed(&p, fake_hal.tx[i], &f) && f.type == PROTO_ACK &&
+            proto_unpack_ack(&f, &a) && a.type == type && a.cmd_seq == seq) {
+            assert_int_equal(result, -1); /* one ACK per frame */
+            result = a.result;
+            if (reason != NULL) {
+                *reason = a.reason;
+            }
+        }
+    }
+    return result;
+}
+
+static void the_newest_command_wins_and_the_one_it_replaced_is_superseded(void **state)
 {
     (void)state;
-    send_command(CTL_CMD_HOME);
-    send_command(CTL_CMD_IDLE);
+    const uint32_t home_seq = send_command(CTL_CMD_HOME);
+    const uint32_t hold_seq = send_command(CTL_CMD_HOLD);
     app_poll(app);
-    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_REFUSED);
-    assert_int_equal(app->rx_rejected, 1);
+    /* Both before any tick: HOME is replaced, answered at once. */
+    assert_int_equal(ack_for(PROTO_COMMAND, home_seq, NULL), PROTO_SUPERSEDED);
+    assert_int_equal(ack_for(PROTO_COMMAND, hold_seq, NULL), -1);
     run(1);
-    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_OK);
+    assert_int_equal(ack_for(PROTO_COMMAND, hold_seq, NULL), PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOLD);
+    assert_int_equal(app->rx_rejected, 1); /* the superseded one */
+}
+
+static void home_then_stop_one_tick_later_stops_at_the_next_tick(void **state)
+{
+    (void)state;
+    /* Before: the STOP came while HOME's ACK was pending (the tick had taken
+     * HOME, the main loop had not answered yet) and was refused; the robot
+     * went on homing. */
+    const uint32_t home_seq = send_command(CTL_CMD_HOME);
+    app_poll(app);
+    app_control_tick(app); /* takes HOME; its ACK waits for the next main-loop pass */
     assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    const uint32_t stop_seq =
+        send_command(CTL_CMD_STOP); /* one tick later, parsed before HOME's ACK goes out */
+    app_poll(app);
+    app_control_tick(app); /* the next control tick takes the STOP */
+    /* A stop while homing (slow swivels) ends it at once: IDLE, drivers off. */
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    assert_false(fake_hal.drivers_enabled);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_COMMAND, home_seq, NULL), PROTO_OK);
+    assert_int_equal(ack_for(PROTO_COMMAND, stop_seq, NULL), PROTO_OK);
+    assert_int_equal(app->rx_rejected, 0);
+
+    /* STOP before any tick took HOME: HOME superseded, STOP carried out. */
+    send_command(CTL_CMD_IDLE);
+    run(2);
+    const uint32_t home2 = send_command(CTL_CMD_HOME);
+    const uint32_t stop2 = send_command(CTL_CMD_STOP);
+    app_poll(app);
+    run(1);
+    assert_int_equal(ack_for(PROTO_COMMAND, home2, NULL), PROTO_SUPERSEDED);
+    assert_int_equal(ack_for(PROTO_COMMAND, stop2, NULL), PROTO_OK);
+    assert_true(app->ctl.mode != CTL_MODE_HOMING);
+}
+
+static void a_stop_waiting_for_its_tick_gives_way_only_to_stop_or_idle(void **state)
+{
+    (void)state;
+    const uint32_t stop_seq = send_command(CTL_CMD_STOP);
+    const uint32_t home_seq = send_command(CTL_CMD_HOME);
+    app_poll(app);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_COMMAND, home_seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_STOP_PENDING);
+    const uint32_t idle_seq = send_command(CTL_CMD_IDLE);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_COMMAND, stop_seq, NULL), PROTO_OK); /* carried out by IDLE */
+    run(1);
+    assert_int_equal(ack_for(PROTO_COMMAND, idle_seq, NULL), PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
 }
 
 static void bad_frames_are_counted_and_change_nothing(void **state)
@@ -359,6 +481,7 @@ static void a_crashed_boot_is_reported_and_blocks_motion_until_cleared(void **st
         0x08001235u, 0x08001234u, 0x21000000u, 0x00020000u, 0x40000000u, 0, 0};
     fake_hal_reset();
     assert_true(app_init(app, 1000, 0, HAL_RESET_SOFTWARE, HAL_BOARD_CLOCK_HSI, &crash));
+    (void)open_session(0u); /* a new boot: a new session */
     tx_pos = 0;
     run(1);
     struct proto_frame f;
@@ -543,7 +666,10 @@ int main(void)
                                setup),
         cmocka_unit_test_setup(home_command_is_acked_after_the_tick_takes_it_and_drives_the_motors,
                                setup),
-        cmocka_unit_test_setup(second_command_before_the_tick_is_refused_not_lost, setup),
+        cmocka_unit_test_setup(the_newest_command_wins_and_the_one_it_replaced_is_superseded,
+                               setup),
+        cmocka_unit_test_setup(home_then_stop_one_tick_later_stops_at_the_next_tick, setup),
+        cmocka_unit_test_setup(a_stop_waiting_for_its_tick_gives_way_only_to_stop_or_idle, setup),
         cmocka_unit_test_setup(bad_frames_are_counted_and_change_nothing, setup),
         cmocka_unit_test_setup(gains_out_of_range_are_rejected_and_valid_ones_applied, setup),
         cmocka_unit_test_setup(telemetry_rate_is_configurable_within_limits, setup),

@@ -2,12 +2,17 @@
  * omnicaster hil (--qemu ELF | --emulate ELF | --device DEV [--baud N])
  *                --trajectory circle|ellipse [--duration S] [--period S] [--stop-at S]
  *                [--inject KIND@S] [--lsi-hz N] [--host-latency-ms N]
- *                [--icount yes|no] [--plant exact|mujoco] [--csv FILE] --out LOG
+ *                [--command-timeout-ms N] [--icount yes|no] [--plant exact|mujoco]
+ *                [--csv FILE] --out LOG
  * The simulated robot against the firmware: QEMU's netduinoplus2 board or a
  * real board in its hardware-in-the-loop mode, in lockstep over the link
  * (docs/pil.md); or the F407 image itself in the register-level emulator,
  * on its own encoder timers, PWM and pins (hil_emu.h, docs/f407emu.md).
- * Every step goes to LOG (.oclog, docs/log-format.md).
+ * Every step goes to LOG (.oclog, docs/log-format.md). The run opens a
+ * session (docs/protocol.md) with the board's default command timeout, or
+ * --command-timeout-ms (20..1000); with --host-latency-ms L the default is
+ * 2 L + 50 ms (at most 1000): the first frame after the session's open comes
+ * a latency after it, and the board's link timer runs from the open.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -42,6 +47,7 @@ int cmd_hil(int argc, char **argv)
     const char *emulate_elf = NULL, *profile_path = NULL;
     uint32_t lsi_hz = 0;
     unsigned long host_latency_ms = 0;
+    unsigned long command_timeout_ms = 0;
     enum hil_emu_inject board_inject = HIL_EMU_INJECT_NONE;
     double board_inject_at_s = 0.0;
     struct hil_run run;
@@ -122,6 +128,13 @@ int cmd_hil(int argc, char **argv)
             if (end == v || *end != '\0' || host_latency_ms > 5000ul) {
                 return usage_error("--host-latency-ms takes 0 to 5000 ms");
             }
+        } else if (strcmp(o, "--command-timeout-ms") == 0) {
+            char *end = NULL;
+            command_timeout_ms = strtoul(v, &end, 10);
+            if (end == v || *end != '\0' || command_timeout_ms < PROTO_COMMAND_TIMEOUT_MIN_MS ||
+                command_timeout_ms > PROTO_COMMAND_TIMEOUT_MAX_MS) {
+                return usage_error("--command-timeout-ms takes 20 to 1000 ms");
+            }
         } else if (strcmp(o, "--icount") == 0) {
             if (strcmp(v, "yes") != 0 && strcmp(v, "no") != 0) {
                 return usage_error("--icount takes yes or no");
@@ -198,6 +211,11 @@ int cmd_hil(int argc, char **argv)
     }
     run.link = &link;
     run.log = log;
+    if (command_timeout_ms == 0ul && host_latency_ms > 0ul) {
+        const unsigned long t = 2ul * host_latency_ms + 50ul;
+        command_timeout_ms = t < PROTO_COMMAND_TIMEOUT_MAX_MS ? t : PROTO_COMMAND_TIMEOUT_MAX_MS;
+    }
+    run.command_timeout_ms = (uint16_t)command_timeout_ms;
     int status = CLI_OK;
     struct sim_result res;
     memset(&res, 0, sizeof(res));

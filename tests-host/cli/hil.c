@@ -10,6 +10,7 @@
 #include <string.h>
 #include <sys/wait.h>
 #include <termios.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <stdlib.h>
@@ -206,7 +207,26 @@ void hil_link_close(struct hil_link *link)
 int hil_link_send(struct hil_link *link, uint8_t type, const uint8_t *payload, size_t len)
 {
     uint8_t wire[PROTO_WIRE_MAX];
-    const size_t n = proto_encode(type, link->tx_seq++, payload, len, wire);
+    size_t n;
+    link->sent_any = true;
+    if (proto_session_prefix_len(type) != 0u) {
+        /* A HIL_SAMPLE carries the session only: its steps number the samples. */
+        const uint32_t cmd_seq = type == PROTO_HIL_SAMPLE ? 0u : ++link->cmd_seq;
+        const struct proto_session_ref ref = {link->session_id, cmd_seq};
+        n = proto_encode_session(type, link->tx_seq++, &ref, payload, len, wire);
+        if (type != PROTO_HIL_SAMPLE) {
+            struct hil_sent *s = &link->sent[cmd_seq % 64u];
+            s->cmd_seq = cmd_seq;
+            s->type = type;
+            s->kind = type == PROTO_COMMAND && len > 0u ? payload[0] : 0u;
+        }
+    } else {
+        n = proto_encode(type, link->tx_seq++, payload, len, wire);
+    }
+    if (n == 0u) {
+        snprintf(link->error, sizeof(link->error), "frame type 0x%02x: payload too long", type);
+        return -1;
+    }
     if (link->transport != NULL) {
         return link->transport->send(link, wire, n);
     }
@@ -224,6 +244,72 @@ int hil_link_send(struct hil_link *link, uint8_t type, const uint8_t *payload, s
         done += (size_t)w;
     }
     return 0;
+}
+
+const char *hil_type_name(uint8_t type)
+{
+    switch (type) {
+    case PROTO_HEARTBEAT:
+        return "HEARTBEAT";
+    case PROTO_COMMAND:
+        return "COMMAND";
+    case PROTO_SET_GAINS:
+        return "SET_GAINS";
+    case PROTO_CLEAR_FAULT:
+        return "CLEAR_FAULT";
+    case PROTO_SET_TELEMETRY:
+        return "SET_TELEMETRY";
+    case PROTO_GET_INFO:
+        return "GET_INFO";
+    case PROTO_HIL_START:
+        return "HIL_START";
+    case PROTO_HIL_SAMPLE:
+        return "HIL_SAMPLE";
+    case PROTO_OPEN_SESSION:
+        return "OPEN_SESSION";
+    case PROTO_HIL_STOP:
+        return "HIL_STOP";
+    default:
+        return "?";
+    }
+}
+
+const char *hil_result_name(uint8_t result)
+{
+    static const char *const names[] = {"OK",      "BAD_LENGTH", "BAD_VALUE",
+                                        "REFUSED", "UNKNOWN",    "SUPERSEDED"};
+    return result < sizeof(names) / sizeof(names[0]) ? names[result] : "?";
+}
+
+const char *hil_reason_name(uint8_t reason)
+{
+    static const char *const names[] = {
+        "none",          "NO_SESSION", "FOREIGN",    "STALE",      "NOT_AT_REST", "NOT_IDLE",
+        "FAULT_LATCHED", "ESTOP",      "NOT_HOMED",  "OVER_SPEED", "GAIN_RANGE",  "UNDERDAMPED",
+        "GAIN_TOO_FAST", "BAD_FIELD",  "HIL_ACTIVE", "NOT_HIL",    "MODE",        "STOP_PENDING"};
+    return reason < sizeof(names) / sizeof(names[0]) ? names[reason] : "?";
+}
+
+const char *hil_kind_name(uint8_t kind)
+{
+    static const char *const names[] = {"NONE",     "IDLE", "HOLD", "TRAJECTORY",
+                                        "VELOCITY", "STOP", "HOME", "CLEAR_FAULT"};
+    return kind < sizeof(names) / sizeof(names[0]) ? names[kind] : "?";
+}
+
+/* One ACK that is not OK: counted, and a line on stderr with what it refused and why. */
+static void take_refusal(struct hil_link *link, const struct proto_ack *a)
+{
+    if (!link->sent_any) {
+        return; /* a recorder's: the answer to another host's frame */
+    }
+    link->acks_refused++;
+    const struct hil_sent *s = &link->sent[a->cmd_seq % 64u];
+    const bool known = a->cmd_seq != 0u && s->cmd_seq == a->cmd_seq && s->type == a->type;
+    fprintf(stderr, "refused: %s%s%s: %s (result %s, cmd_seq %u)\n", hil_type_name(a->type),
+            known && a->type == PROTO_COMMAND ? " " : "",
+            known && a->type == PROTO_COMMAND ? hil_kind_name(s->kind) : "",
+            hil_reason_name(a->reason), hil_result_name(a->result), (unsigned)a->cmd_seq);
 }
 
 bool hil_link_take_bytes(struct hil_link *link, const uint8_t *buf, size_t n, uint8_t type,
@@ -247,12 +333,20 @@ bool hil_link_take_bytes(struct hil_link *link, const uint8_t *buf, size_t n, ui
         if (f.type == PROTO_FAULT_REPORT && proto_unpack_fault_report(&f, &link->fault_report)) {
             link->have_fault_report = true;
         }
+        struct proto_session se;
+        if (f.type == PROTO_SESSION && proto_unpack_session(&f, &se) && link->pending_nonce != 0u &&
+            se.host_nonce == link->pending_nonce && se.session_id != 0u) {
+            link->session_id = se.session_id;
+            link->pending_nonce = 0u;
+            link->cmd_seq = 0u;
+            link->command_timeout_ms = se.command_timeout_ms;
+        }
         struct proto_ack a;
         if (f.type == PROTO_ACK && proto_unpack_ack(&f, &a)) {
             link->last_ack_type = a.type;
             link->last_ack_result = a.result;
             if (a.result != PROTO_OK) {
-                link->acks_refused++;
+                take_refusal(link, &a);
             }
         }
         if (out != NULL && f.type == type && !found) {
@@ -293,6 +387,49 @@ int hil_link_wait(struct hil_link *link, uint8_t type, struct proto_frame *out)
     }
 }
 
+int hil_link_reopen_session(struct hil_link *link, uint16_t timeout_ms)
+{
+    /* A nonce of the host's clock and process: a different one at every open. */
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    static uint32_t opens;
+    uint32_t nonce = (uint32_t)ts.tv_nsec ^ (uint32_t)ts.tv_sec * 2654435761u ^
+                     (uint32_t)getpid() << 16 ^ ++opens;
+    nonce = nonce != 0u ? nonce : 1u;
+    const struct proto_open_session m = {nonce, timeout_ms};
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    link->session_id = 0u;
+    link->pending_nonce = nonce;
+    return hil_link_send(link, PROTO_OPEN_SESSION, payload, proto_pack_open_session(&m, payload));
+}
+
+int hil_link_open_session(struct hil_link *link, uint16_t timeout_ms)
+{
+    if (hil_link_reopen_session(link, timeout_ms) != 0) {
+        return -1;
+    }
+    while (link->session_id == 0u) {
+        struct proto_frame f;
+        if (hil_link_wait(link, PROTO_SESSION, &f) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int hil_link_wait_ack(struct hil_link *link, uint8_t type, uint32_t cmd_seq, struct proto_ack *ack)
+{
+    for (;;) {
+        struct proto_frame f;
+        if (hil_link_wait(link, PROTO_ACK, &f) != 0) {
+            return -1;
+        }
+        if (proto_unpack_ack(&f, ack) && ack->type == type && ack->cmd_seq == cmd_seq) {
+            return 0;
+        }
+    }
+}
+
 int hil_run_connect(struct hil_run *run)
 {
     struct hil_link *link = run->link;
@@ -315,9 +452,18 @@ int hil_run_connect(struct hil_run *run)
                  (unsigned)run->info.param_hash, (unsigned)hash);
         return -1;
     }
+    if (hil_link_open_session(link, run->command_timeout_ms) != 0) {
+        return -1;
+    }
     const uint8_t off[2] = {0, 0};
+    struct proto_ack a;
     if (hil_link_send(link, PROTO_SET_TELEMETRY, off, 2) != 0 ||
-        hil_link_wait(link, PROTO_ACK, &f) != 0) {
+        hil_link_wait_ack(link, PROTO_SET_TELEMETRY, link->cmd_seq, &a) != 0) {
+        return -1;
+    }
+    if (a.result != PROTO_OK) {
+        snprintf(link->error, sizeof(link->error), "the board refused SET_TELEMETRY: %s",
+                 hil_reason_name(a.reason));
         return -1;
     }
     run->insns_first = true;
@@ -336,16 +482,16 @@ int hil_remote_start(void *ctx, const uint16_t counts[6], const float pose[3], c
         st.phi_known = 1u;
     }
     uint8_t payload[PROTO_PAYLOAD_MAX];
-    struct proto_frame f;
+    struct proto_ack a;
     if (hil_link_send(run->link, PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload)) !=
             0 ||
-        hil_link_wait(run->link, PROTO_ACK, &f) != 0) {
+        hil_link_wait_ack(run->link, PROTO_HIL_START, run->link->cmd_seq, &a) != 0) {
         return -1;
     }
-    struct proto_ack a;
-    if (!proto_unpack_ack(&f, &a) || a.result != PROTO_OK) {
+    if (a.result != PROTO_OK) {
         snprintf(run->link->error, sizeof(run->link->error),
-                 "the board refused hardware-in-the-loop mode (ack result %u)", (unsigned)a.result);
+                 "the board refused hardware-in-the-loop mode: %s (result %s)",
+                 hil_reason_name(a.reason), hil_result_name(a.result));
         return -1;
     }
     if (run->log != NULL) {

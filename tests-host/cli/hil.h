@@ -25,8 +25,21 @@ struct hil_link {
     uint8_t tx_seq;
     int timeout_ms;
     char error[256];
-    uint32_t acks_refused; /**< ACKs that were not OK */
+    uint32_t acks_refused; /**< ACKs that were not OK (each printed: "refused: ...") */
     uint8_t last_ack_type, last_ack_result;
+    /* The session (docs/protocol.md): hil_link_open_session() opens it, and
+     * hil_link_send() puts its id and the next cmd_seq on every frame that needs them. */
+    uint32_t session_id;    /**< 0: none (or waiting for the SESSION of pending_nonce) */
+    uint32_t pending_nonce; /**< an OPEN_SESSION's nonce whose SESSION is to be taken */
+    uint32_t cmd_seq;       /**< the last sent */
+    bool sent_any;          /**< a frame was sent: its ACKs are this host's */
+    uint16_t command_timeout_ms;
+    /** What each recent cmd_seq carried (by cmd_seq % 64), for the refusal line. */
+    struct hil_sent {
+        uint32_t cmd_seq;
+        uint8_t type;
+        uint8_t kind; /**< a COMMAND's enum ctl_command_kind */
+    } sent[64];
     bool closed;            /**< the other end closed the link */
     bool have_fault_report; /**< the board reported a crashed boot (kept in passing) */
     struct proto_fault_report fault_report;
@@ -79,8 +92,36 @@ int hil_link_open_device(struct hil_link *link, const char *path, unsigned baud)
 /** Close the link; a QEMU child sees the end of its input and exits. */
 void hil_link_close(struct hil_link *link);
 
-/** Send one frame. @return 0 or -1. */
+/**
+ * Send one frame; a frame of a type that needs a session gets the link's
+ * session id and the next cmd_seq in front of @p payload. @return 0 or -1.
+ */
 int hil_link_send(struct hil_link *link, uint8_t type, const uint8_t *payload, size_t len);
+
+/**
+ * Open a session (OPEN_SESSION with a fresh nonce, @p timeout_ms, 0 = the
+ * board's default) and wait for its SESSION. @return 0 or -1 (link->error).
+ */
+int hil_link_open_session(struct hil_link *link, uint16_t timeout_ms);
+
+/**
+ * Send OPEN_SESSION (@p timeout_ms) without waiting: the SESSION that answers
+ * it is taken in passing (hil_link_take_bytes), and session_id is 0 until then.
+ * For a host that sees the board reset (a new boot knows no session). @return 0 or -1.
+ */
+int hil_link_reopen_session(struct hil_link *link, uint16_t timeout_ms);
+
+/**
+ * Wait for the ACK of the frame of @p type sent with @p cmd_seq (others are
+ * taken in passing). @return 0 with it in @p ack, -1 (link->error).
+ */
+int hil_link_wait_ack(struct hil_link *link, uint8_t type, uint32_t cmd_seq, struct proto_ack *ack);
+
+/** Names for refusal lines: a frame type, an ACK result, a reason ("?" when unknown). */
+const char *hil_type_name(uint8_t type);
+const char *hil_result_name(uint8_t result);
+const char *hil_reason_name(uint8_t reason);
+const char *hil_kind_name(uint8_t kind);
 
 /**
  * Wait for a frame of @p type (other frames are taken in passing: ACKs are
@@ -105,10 +146,11 @@ struct hil_run {
     uint32_t last_seq;
     double insns_sum;
     uint32_t insns_max;
-    bool insns_first; /**< the first step (controller start-up) is not counted */
+    bool insns_first;            /**< the first step (controller start-up) is not counted */
+    uint16_t command_timeout_ms; /**< the session's (0: the board's default) */
 };
 
-/** GET_INFO, SET_TELEMETRY 0. @return 0 or -1 (link->error). */
+/** GET_INFO, OPEN_SESSION, SET_TELEMETRY 0. @return 0 or -1 (link->error). */
 int hil_run_connect(struct hil_run *run);
 
 /* The callbacks of sim_options.remote_start / remote_step; ctx is a struct hil_run. */

@@ -264,6 +264,8 @@ static int take_reset(struct hil_emu *e)
     if (e->injected && e->events.reset_ms < 0.0) {
         e->events.reset_ms = ms_since_injection(e);
     }
+    /* A new boot knows no session: the host opens another at its next step. */
+    e->reopen_session = true;
     /* The stall was the old boot's; the new one takes its tick again. */
     f407emu_irq_block(e->emu, TICK_IRQ, false);
     f407emu_watch_irq(e->emu, TICK_IRQ);
@@ -658,7 +660,17 @@ int hil_emu_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, stru
     if (e->inject != HIL_EMU_INJECT_ESTOP_PULSE || e->injected) {
         f407emu_pin_set(e->emu, 'E', 4u, (in->flags & MONITOR_INPUT_ESTOP) != 0u);
     }
-    if (in->command.seq != e->last_command_seq) {
+    /* Asked again every 20 periods until answered: a frame that reaches the
+     * line before the new boot's USART is on is lost. */
+    if (e->reopen_session || (link->pending_nonce != 0u && run->step % 20u == 0u)) {
+        e->reopen_session = false;
+        if (hil_link_reopen_session(link, link->command_timeout_ms) != 0) {
+            return -1;
+        }
+    }
+    /* Until the new session's answer, commands wait and heartbeats are not sent. */
+    const bool in_session = link->session_id != 0u;
+    if (in_session && in->command.seq != e->last_command_seq) {
         uint8_t payload[PROTO_PAYLOAD_MAX];
         e->last_command_seq = in->command.seq;
         const struct ctl_command *c = &in->command;
@@ -669,7 +681,7 @@ int hil_emu_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, stru
             return -1;
         }
     }
-    if ((in->flags & MONITOR_INPUT_HEARTBEAT) != 0u &&
+    if (in_session && (in->flags & MONITOR_INPUT_HEARTBEAT) != 0u &&
         hil_link_send(link, PROTO_HEARTBEAT, NULL, 0) != 0) {
         return -1;
     }

@@ -90,6 +90,7 @@ struct hil_emu {
     double boot_ms;         /**< power-on to the end of the first control tick */
     uint64_t step_end_ps;   /**< when the last sim step's part of the run ended */
     bool await_boot_counts; /**< reset: the next tick's entry gives app_init()'s counts */
+    bool reopen_session;    /**< reset: the host opens a new session at its next step */
     bool halted;
     bool stall_released;
     uint64_t flood_end_ps, flood_next_ps;

@@ -41,6 +41,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         (void)proto_unpack_hil_start(&f, &hs);
         (void)proto_unpack_hil_sample(&f, &sa);
         (void)proto_unpack_hil_output(&f, &ho);
+        struct proto_open_session os;
+        struct proto_session se;
+        (void)proto_unpack_open_session(&f, &os);
+        (void)proto_unpack_session(&f, &se);
+        /* A session reference off the front, in place: what is left is shorter. */
+        struct proto_session_ref ref;
+        struct proto_frame body = f;
+        if (proto_split_session(&body, &ref, &body) &&
+            body.len + proto_session_prefix_len(f.type) != f.len) {
+            __builtin_trap();
+        }
         /* Whatever came in re-encodes within the wire limit. */
         uint8_t wire[PROTO_WIRE_MAX];
         if (proto_encode(f.type, f.seq, f.payload, f.len, wire) == 0) {

@@ -127,8 +127,9 @@ for args in "--qemu /nonexistent.elf --trajectory circle --out $tmp/x.oclog" \
 done
 echo "check_pil: bad invocations took $(($(date +%s) - t0)) s"
 
-# record from a "device" that is a file holding two frames (STATUS, ACK).
-printf '\004\001\202\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\003\275\005\000\006\001\200\002\002\007\003\377\163\000garbage\000' >"$tmp/dev"
+# record from a "device" that is a file holding two frames of protocol 2
+# (STATUS, ACK; each with its leading delimiter) and garbage.
+printf '\000\066\002\202\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\001\065\021\000\000\011\002\200\002\002\007\003\003\011\001\001\003\110\023\000garbage\000' >"$tmp/dev"
 out=$("$bin" record --device "$tmp/dev" --out "$tmp/rec.oclog" 2>&1)
 rc=$?
 [ $rc -eq 0 ] && echo "$out" | grep -q "frames=2 " && ok "record: $out" || bad "record (exit $rc): $out"
