@@ -30,7 +30,11 @@ void hal_tick_attach(hal_tick_fn fn, void *ctx)
 
 bool hal_tick_start(uint32_t rate_hz)
 {
-    return rate_hz >= HAL_TICK_MIN_HZ && rate_hz <= HAL_TICK_MAX_HZ;
+    const bool ok = rate_hz >= HAL_TICK_MIN_HZ && rate_hz <= HAL_TICK_MAX_HZ;
+    if (ok) {
+        fake_hal.tick_stopped = false; /* the periodic tick runs (again: HIL_STOP) */
+    }
+    return ok;
 }
 
 void hal_tick_stop(void)

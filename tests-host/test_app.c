@@ -13,6 +13,7 @@
 #include <cmocka.h>
 
 #include "app.h"
+#include "app_plant.h"
 #include "fake_hal.h"
 #include "hal.h"
 #include "protocol.h"
@@ -659,6 +660,79 @@ static void a_command_is_applied_in_one_step_and_the_next_steps_take_none(void *
     assert_true((h.app_faults & APP_FAULT_ESTOP) != 0u);
 }
 
+/* ---- In closed loop with the plant (app_plant.h) ------------------------ */
+
+static struct app_plant plant_h;
+
+/* Homed (the controller told the steering angles), a session open, at rest. */
+static int setup_plant(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    assert_int_equal(app_plant_init(h, 1000, NULL, true), 0);
+    app = h->app;
+    assert_true(app_plant_open_session(h, 0u) != 0u);
+    return 0;
+}
+
+static double distance_from(const struct app_plant *h, const double xy0[2])
+{
+    double xy[2];
+    app_plant_position(h, xy);
+    return hypot(xy[0] - xy0[0], xy[1] - xy0[1]);
+}
+
+static void closed_loop_velocity_moves_the_robot_and_stop_brings_it_to_rest(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    double xy0[2];
+    app_plant_position(h, xy0);
+    const float v[3] = {0.0f, 0.3f, 0.0f};
+    const uint32_t seq = app_plant_command(h, CTL_CMD_VELOCITY, v);
+    assert_int_equal(app_plant_run(h, 1000), 0);
+    struct proto_ack a;
+    assert_true(app_plant_ack(h, PROTO_COMMAND, seq, &a));
+    assert_int_equal(a.result, PROTO_OK);
+    double speed, rate;
+    app_plant_speed(h, &speed, &rate);
+    assert_true(fabs(speed - 0.3) < 0.02);
+    assert_true(distance_from(h, xy0) > 0.2);
+    (void)app_plant_command(h, CTL_CMD_STOP, NULL);
+    assert_int_equal(app_plant_run(h, 1500), 0);
+    app_plant_speed(h, &speed, &rate);
+    assert_true(speed < 0.005 && rate < 0.02);
+    assert_int_equal(app->faults, 0u);
+}
+
+static void a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays(void **state)
+{
+    (void)state;
+    /* Before: the byte-identical VELOCITY frame re-sent 5 s after a STOP
+     * restarted motion, 0.68 m in 2.5 s. */
+    struct app_plant *h = &plant_h;
+    const float v[3] = {0.0f, 0.3f, 0.0f};
+    const uint32_t seq = app_plant_command(h, CTL_CMD_VELOCITY, v);
+    uint8_t replay[PROTO_WIRE_MAX];
+    const size_t n = h->last_wire_n;
+    memcpy(replay, h->last_wire, n);
+    assert_int_equal(app_plant_run(h, 1000), 0);
+    (void)app_plant_command(h, CTL_CMD_STOP, NULL);
+    assert_int_equal(app_plant_run(h, 5000), 0);
+    double xy0[2];
+    app_plant_position(h, xy0);
+    app_plant_send_raw(h, replay, n);
+    assert_int_equal(app_plant_run(h, 2500), 0);
+    struct proto_ack a;
+    assert_true(app_plant_ack(h, PROTO_COMMAND, seq, &a)); /* the newest with that seq */
+    assert_int_equal(a.result, PROTO_REFUSED);
+    assert_int_equal(a.reason, PROTO_REASON_STALE);
+    assert_true(distance_from(h, xy0) < 0.001);
+    assert_int_equal(app->rx_stale, 1u);
+    assert_true(h->status_n > 0u);
+    assert_int_equal(h->status.rx_stale, 1u); /* and STATUS reports it */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -684,6 +758,10 @@ int main(void)
         cmocka_unit_test_setup(each_hil_sample_runs_exactly_one_step_and_gets_its_output, setup),
         cmocka_unit_test_setup(a_command_is_applied_in_one_step_and_the_next_steps_take_none,
                                setup),
+        cmocka_unit_test_setup(closed_loop_velocity_moves_the_robot_and_stop_brings_it_to_rest,
+                               setup_plant),
+        cmocka_unit_test_setup(a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays,
+                               setup_plant),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
