@@ -660,6 +660,231 @@ static void a_command_is_applied_in_one_step_and_the_next_steps_take_none(void *
     assert_true((h.app_faults & APP_FAULT_ESTOP) != 0u);
 }
 
+/* ---- Sessions (docs/protocol.md) --------------------------------------- */
+
+/* A COMMAND of @p kind with the reference @p ref as given. */
+static void send_command_ref(uint8_t kind, uint32_t sid, uint32_t seq)
+{
+    struct proto_command c;
+    memset(&c, 0, sizeof(c));
+    c.kind = kind;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    uint8_t wire[PROTO_WIRE_MAX];
+    const struct proto_session_ref ref = {sid, seq};
+    const size_t n = proto_encode_session(PROTO_COMMAND, host_seq++, &ref, payload,
+                                          proto_pack_command(&c, payload), wire);
+    fake_hal_receive(wire, n);
+}
+
+static void frames_of_another_session_or_none_are_refused_and_counted(void **state)
+{
+    (void)state;
+    send_command_ref(CTL_CMD_HOME, session_id ^ 1u, cmd_seq + 1u); /* foreign */
+    app_poll(app);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_COMMAND, cmd_seq + 1u, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_FOREIGN);
+    assert_int_equal(app->rx_foreign, 1u);
+    run(2);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* A foreign frame is no sign of life: it does not move the session's counter. */
+    assert_int_equal(app->session_seq, cmd_seq);
+    /* A stale one (the seq of the last accepted) is refused and counted. */
+    const uint32_t hb = cmd_seq; /* the last heartbeat's */
+    send_command_ref(CTL_CMD_HOME, session_id, hb);
+    app_poll(app);
+    assert_int_equal(app->rx_stale, 1u);
+    /* No session at all: after a fresh boot. */
+    fake_hal_reset();
+    assert_true(app_init(app, 1000, 0, 0, 0, NULL));
+    const uint32_t seq = send_command(CTL_CMD_HOME);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_COMMAND, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_NO_SESSION);
+    run(2);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+}
+
+static void stop_and_idle_are_taken_whatever_their_session(void **state)
+{
+    (void)state;
+    const uint32_t home = send_command(CTL_CMD_HOME);
+    run(3);
+    assert_int_equal(ack_for(PROTO_COMMAND, home, NULL), PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    send_command_ref(CTL_CMD_STOP, 0xBADu, 0xBAD0u); /* foreign */
+    app_poll(app);
+    app_control_tick(app);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE); /* a stop while homing ends it */
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_COMMAND, 0xBAD0u, NULL), PROTO_OK);
+    assert_int_equal(app->rx_foreign, 1u); /* still counted */
+    /* Stale in the open session: taken too, and counted. */
+    (void)send_command(CTL_CMD_HOME);
+    run(3);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    send_command_ref(CTL_CMD_STOP, session_id, 1u); /* HOME's seq: stale */
+    run(1);
+    app_control_tick(app);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    assert_int_equal(app->rx_stale, 1u);
+    /* With no session open at all, too. */
+    fake_hal_reset();
+    assert_true(app_init(app, 1000, 0, 0, 0, NULL));
+    send_command_ref(CTL_CMD_IDLE, 0u, 0u);
+    run(2);
+    assert_int_equal(ack_for(PROTO_COMMAND, 0u, NULL), PROTO_OK);
+}
+
+static void command_timeout_is_20_to_1000_ms_and_each_open_gives_a_new_id(void **state)
+{
+    (void)state;
+    const uint32_t first = session_id;
+    const uint16_t good[] = {20, 100, 1000, 0};
+    const uint16_t want[] = {20, 100, 1000, PROTO_COMMAND_TIMEOUT_DEFAULT_MS};
+    uint32_t last = first;
+    for (size_t i = 0; i < 4; i++) {
+        const struct proto_session s = open_session(good[i]);
+        assert_int_equal(s.command_timeout_ms, want[i]);
+        assert_true(s.session_id != 0u && s.session_id != last && s.session_id != first);
+        last = s.session_id;
+        assert_float_equal(app->config.monitor.link_timeout_s, 0.001f * (float)want[i], 1e-6f);
+    }
+    const uint16_t bad[] = {19, 1001, 65535};
+    for (size_t i = 0; i < 3; i++) {
+        const size_t from = fake_hal.tx_len;
+        const struct proto_session s = open_session(bad[i]);
+        assert_int_equal(s.session_id, 0u); /* no SESSION answer */
+        (void)from;
+        assert_int_equal(last_ack(PROTO_OPEN_SESSION), PROTO_BAD_VALUE);
+        assert_int_equal(app->session_id, last); /* the open session stays */
+    }
+    /* A 20 ms session times out after 20 ms of silence, not 100. */
+    session_id = last;
+    (void)open_session(20u);
+    heartbeats = false;
+    run(19);
+    assert_int_equal(app->faults & APP_FAULT_CTL, 0u);
+    run(3);
+    assert_true((app->out.faults & MONITOR_FAULT_LINK) != 0u);
+}
+
+static void a_new_session_ends_the_old_one(void **state)
+{
+    (void)state;
+    const uint32_t old = session_id;
+    const uint32_t old_seq = cmd_seq;
+    (void)send_command(CTL_CMD_HOME);
+    run(3);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    (void)open_session(0u);
+    run(2);
+    /* The old session's motion ends (a stop while homing: IDLE at once). */
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* Its frames are foreign now. */
+    send_command_ref(CTL_CMD_HOME, old, old_seq + 10u);
+    run(2);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_COMMAND, old_seq + 10u, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_FOREIGN);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+}
+
+static void hil_start_only_in_idle_without_a_fault_and_hil_stop_ends_it(void **state)
+{
+    (void)state;
+    struct proto_hil_start st;
+    memset(&st, 0, sizeof(st));
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    /* Moving: refused. */
+    (void)send_command(CTL_CMD_HOME);
+    run(3);
+    uint32_t seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_HIL_START, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_NOT_IDLE);
+    assert_false(app->hil);
+    /* A latched fault (link loss): refused, and the fault stays. */
+    heartbeats = false;
+    run(150);
+    heartbeats = true;
+    assert_true((app->faults & APP_FAULT_CTL) != 0u);
+    run(1000); /* the fault's stop, hold and off */
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_START, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_FAULT_LATCHED);
+    assert_true((app->faults & APP_FAULT_CTL) != 0u);
+    /* Cleared at rest: taken. */
+    host_send(PROTO_CLEAR_FAULT, NULL, 0);
+    run(2);
+    assert_int_equal(app->faults, 0u);
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_START, seq, NULL), PROTO_OK);
+    assert_true(app->hil && fake_hal.tick_stopped);
+    /* A second HIL_START while it runs: refused. */
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_START, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_HIL_ACTIVE);
+    /* HIL_STOP: the periodic tick again, the controller in IDLE. */
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_STOP, NULL, 0);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_STOP, seq, NULL), PROTO_OK);
+    assert_false(app->hil);
+    assert_false(fake_hal.tick_stopped);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    send_sample(1, 0);
+    app_poll(app);
+    assert_int_equal(last_ack(PROTO_HIL_SAMPLE), PROTO_REFUSED); /* no HIL any more */
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_STOP, NULL, 0);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_STOP, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_NOT_HIL);
+}
+
+static void the_hil_restart_keeps_a_fault_latched_since_hil_start(void **state)
+{
+    (void)state;
+    /* Before: ctl_init() at the first sample wiped a latched link-loss fault,
+     * and motion was taken after it. */
+    struct proto_hil_start st;
+    memset(&st, 0, sizeof(st));
+    st.phi_known = 1;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_true(app->hil);
+    /* A fault latches between HIL_START and the first sample (the controller's). */
+    app->ctl.faults |= MONITOR_FAULT_LINK;
+    send_sample(0, 0);
+    app_poll(app);
+    assert_true((app->ctl.faults & MONITOR_FAULT_LINK) != 0u);
+    assert_true((app->faults & APP_FAULT_CTL) != 0u);
+    const uint32_t seq = send_command(CTL_CMD_HOLD);
+    send_sample(1, 0);
+    app_poll(app);
+    send_sample(2, 0);
+    app_poll(app);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_COMMAND, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_FAULT_LATCHED);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* HIL_STOP keeps it too. */
+    host_send(PROTO_HIL_STOP, NULL, 0);
+    app_poll(app);
+    assert_true((app->ctl.faults & MONITOR_FAULT_LINK) != 0u);
+}
+
 /* ---- In closed loop with the plant (app_plant.h) ------------------------ */
 
 static struct app_plant plant_h;
@@ -703,6 +928,35 @@ static void closed_loop_velocity_moves_the_robot_and_stop_brings_it_to_rest(void
     app_plant_speed(h, &speed, &rate);
     assert_true(speed < 0.005 && rate < 0.02);
     assert_int_equal(app->faults, 0u);
+}
+
+static void a_velocity_setpoint_expires_after_the_command_timeout_in_a_controlled_stop(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    const float v[3] = {0.0f, 0.3f, 0.0f};
+    (void)app_plant_command(h, CTL_CMD_VELOCITY, v);
+    assert_int_equal(app_plant_run(h, 1000), 0); /* with heartbeats every 20 ms */
+    assert_int_equal(app->ctl.mode, CTL_MODE_VELOCITY);
+    assert_int_equal(app->faults, 0u);
+    /* The host falls silent: from the last frame, 100 ms to the fault. */
+    h->heartbeat_ticks = 0u;
+    const uint32_t last = h->ticks;
+    while (app->ctl.mode == CTL_MODE_VELOCITY && h->ticks - last < 1000u) {
+        assert_int_equal(app_plant_tick(h), 0);
+    }
+    const uint32_t detect_ms = h->ticks - last;
+    assert_true(detect_ms >= 95u && detect_ms <= 110u);
+    assert_true((app->out.faults & MONITOR_FAULT_LINK) != 0u);
+    assert_int_equal(app->ctl.mode, CTL_MODE_STOPPING); /* a controlled stop, not a cut */
+    double speed, rate;
+    app_plant_speed(h, &speed, &rate);
+    assert_true(speed > 0.25); /* still moving as the stop begins */
+    while (speed > 0.005 && h->ticks - last < 3000u) {
+        assert_int_equal(app_plant_tick(h), 0);
+        app_plant_speed(h, &speed, &rate);
+    }
+    assert_true(speed <= 0.005);
 }
 
 static void a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays(void **state)
@@ -758,8 +1012,18 @@ int main(void)
         cmocka_unit_test_setup(each_hil_sample_runs_exactly_one_step_and_gets_its_output, setup),
         cmocka_unit_test_setup(a_command_is_applied_in_one_step_and_the_next_steps_take_none,
                                setup),
+        cmocka_unit_test_setup(frames_of_another_session_or_none_are_refused_and_counted, setup),
+        cmocka_unit_test_setup(stop_and_idle_are_taken_whatever_their_session, setup),
+        cmocka_unit_test_setup(command_timeout_is_20_to_1000_ms_and_each_open_gives_a_new_id,
+                               setup),
+        cmocka_unit_test_setup(a_new_session_ends_the_old_one, setup),
+        cmocka_unit_test_setup(hil_start_only_in_idle_without_a_fault_and_hil_stop_ends_it, setup),
+        cmocka_unit_test_setup(the_hil_restart_keeps_a_fault_latched_since_hil_start, setup),
         cmocka_unit_test_setup(closed_loop_velocity_moves_the_robot_and_stop_brings_it_to_rest,
                                setup_plant),
+        cmocka_unit_test_setup(
+            a_velocity_setpoint_expires_after_the_command_timeout_in_a_controlled_stop,
+            setup_plant),
         cmocka_unit_test_setup(a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays,
                                setup_plant),
     };
