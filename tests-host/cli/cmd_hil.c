@@ -44,6 +44,9 @@ int cmd_hil(int argc, char **argv)
     struct hil_target target;
     hil_target_default(&target);
     bool icount = true, have_trajectory = false, home_given = false;
+    bool samples = false;      /* --emulate in HIL mode: HIL_START and samples over USART3 */
+    uint32_t race_insns = 40u; /* estop-race: instructions into hal_motors_write */
+    long enable_hold_us = -1;  /* the driver board's monostable; -1: the model's 1.5 ms */
     const char *emulate_elf = NULL, *profile_path = NULL;
     uint32_t lsi_hz = 0;
     unsigned long host_latency_ms = 0;
@@ -112,8 +115,25 @@ int cmd_hil(int argc, char **argv)
                 !sim_parse_inject(v, &opt)) {
                 return usage_error("--inject takes KIND@SECONDS (encoder-glitch, encoder-stuck, "
                                    "link-loss, estop, motor-stall, nan; with --emulate also "
-                                   "estop-pulse, tick-stall, hse-fail, rx-flood, halt)");
+                                   "estop-pulse, estop-race, tick-stall, hse-fail, rx-flood, "
+                                   "halt)");
             }
+        } else if (strcmp(o, "--race-insn") == 0 || strcmp(o, "--enable-hold-us") == 0) {
+            char *end = NULL;
+            const unsigned long n = strtoul(v, &end, 10);
+            if (end == v || *end != '\0' || n > 100000ul) {
+                return usage_error("--race-insn and --enable-hold-us take 0 to 100000");
+            }
+            if (strcmp(o, "--race-insn") == 0) {
+                race_insns = (uint32_t)n;
+            } else {
+                enable_hold_us = (long)n;
+            }
+        } else if (strcmp(o, "--samples") == 0) {
+            if (strcmp(v, "yes") != 0 && strcmp(v, "no") != 0) {
+                return usage_error("--samples takes yes or no");
+            }
+            samples = strcmp(v, "yes") == 0;
         } else if (strcmp(o, "--emulate") == 0) {
             emulate_elf = v;
         } else if (strcmp(o, "--profile") == 0) {
@@ -162,7 +182,10 @@ int cmd_hil(int argc, char **argv)
         return usage_error(
             "board injections, --lsi-hz, --host-latency-ms and --profile need --emulate");
     }
-    if (emulate_elf != NULL) {
+    if (samples && (emulate_elf == NULL || board_inject != HIL_EMU_INJECT_NONE)) {
+        return usage_error("--samples yes needs --emulate and no board injection");
+    }
+    if (emulate_elf != NULL && !samples) {
         /* The image starts as on a robot: steering angles unknown, so it homes. */
         if (home_given && !opt.home) {
             return usage_error("--emulate always homes first (the image starts with its "
@@ -197,7 +220,7 @@ int cmd_hil(int argc, char **argv)
     static struct hil_emu emu;
     const int opened = emulate_elf != NULL
                            ? hil_link_open_emulate(&link, &emu, emulate_elf, lsi_hz, board_inject,
-                                                   board_inject_at_s, log)
+                                                   board_inject_at_s, samples ? NULL : log)
                            : hil_target_open(&target, "hil", icount, &link);
     if (opened != 0 && emulate_elf != NULL) {
         cli_error("hil: %s", link.error);
@@ -225,8 +248,16 @@ int cmd_hil(int argc, char **argv)
     } else {
         opt.rate_hz = (float)run.info.control_rate_hz;
         opt.csv = csv;
-        opt.remote_start = emulate_elf != NULL ? hil_emu_remote_start : hil_remote_start;
-        opt.remote_step = emulate_elf != NULL ? hil_emu_remote_step : hil_remote_step;
+        /* The emulated board's own pins, or HIL samples (QEMU, a device, or the
+         * emulated board with --samples yes, its pins watched). */
+        const bool pins = emulate_elf != NULL && !samples;
+        emu.samples = samples;
+        emu.race_insns = race_insns;
+        if (emu.emu != NULL && enable_hold_us >= 0) {
+            f407emu_set_enable_hold(emu.emu, (uint64_t)enable_hold_us * 1000000ull);
+        }
+        opt.remote_start = pins ? hil_emu_remote_start : hil_remote_start;
+        opt.remote_step = pins ? hil_emu_remote_step : hil_remote_step;
         opt.remote_ctx = &run;
         emu.host_latency_ms = (uint32_t)host_latency_ms;
         opt.remote_latency_s = 1e-3f * (float)host_latency_ms;
@@ -252,6 +283,11 @@ int cmd_hil(int argc, char **argv)
         status = CLI_BAD_INPUT;
     }
     struct hil_emu_events events = emu.events;
+    struct proto_fault_report report;
+    memset(&report, 0, sizeof(report));
+    if (link.have_fault_report) {
+        report = link.fault_report;
+    }
     struct f407emu_stats emu_stats;
     memset(&emu_stats, 0, sizeof(emu_stats));
     if (emu.emu != NULL) {
@@ -270,8 +306,15 @@ int cmd_hil(int argc, char **argv)
     if (status != CLI_OK) {
         return status;
     }
-    char extra[400];
-    if (emulate_elf != NULL) {
+    char extra[600];
+    if (samples) {
+        /* HIL mode on the emulated board: what its power stage did meanwhile. */
+        snprintf(extra, sizeof(extra),
+                 " board=f407-emu-samples hil_pin_checks=%u hil_enable_edges=%u hil_enable_on=%u "
+                 "hil_compare_on=%u resets=%u",
+                 (unsigned)emu.pins.checks, (unsigned)emu.pins.edges, (unsigned)emu.pins.enable_on,
+                 (unsigned)emu.pins.compare_on, (unsigned)emu_stats.resets);
+    } else if (emulate_elf != NULL) {
         int n =
             snprintf(extra, sizeof(extra), " board=f407-emu isr_insns_max=%u isr_insns_mean=%.0f",
                      (unsigned)emu_max, emu_mean);
@@ -284,12 +327,23 @@ int cmd_hil(int argc, char **argv)
             res.zero_duty_ms = events.motors_on_again_ms < 0.0 ? events.motors_off_ms : -1.0;
             snprintf(
                 extra + n, sizeof(extra) - (size_t)n,
-                " inject=%s motors_off_ms=%.3f motors_on_again_ms=%.3f resets=%u "
+                " inject=%s motors_off_ms=%.3f enable_off_ms=%.3f motors_on_again_ms=%.3f "
+                "resets=%u "
                 "ticks_missing=%u app_faults=0x%05x ctl_faults=%s rx_overruns=%u rx_dropped=%u",
-                hil_emu_inject_name(board_inject), events.motors_off_ms, events.motors_on_again_ms,
-                (unsigned)events.resets, (unsigned)events.ticks_missing,
+                hil_emu_inject_name(board_inject), events.motors_off_ms, events.enable_off_ms,
+                events.motors_on_again_ms, (unsigned)events.resets, (unsigned)events.ticks_missing,
                 (unsigned)events.app_faults_end, sim_fault_name(res.faults),
                 (unsigned)emu_stats.uart_rx_overruns, (unsigned)emu_stats.uart_rx_dropped);
+            n = (int)strlen(extra);
+            if (report.kind != 0u && n < (int)sizeof(extra)) {
+                /* The fault record the board reported after a reset. */
+                snprintf(extra + n, sizeof(extra) - (size_t)n,
+                         " report_kind=%u report_crashed_boot=%u report_tick_step=%u "
+                         "report_tick_mode=%u report_main_stage=%u",
+                         (unsigned)report.kind, (unsigned)report.crashed_boot,
+                         (unsigned)report.tick_step, (unsigned)report.tick_mode,
+                         (unsigned)report.main_stage);
+            }
         }
     } else {
         const double mean = run.step > 1 ? run.insns_sum / (double)(run.step - 1) : 0.0;

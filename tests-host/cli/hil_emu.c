@@ -34,7 +34,6 @@ _Static_assert(offsetof(struct ctl_inputs, command) == LAYOUT_CTL_INPUTS_COMMAND
 
 /* The board's wiring (docs/board.md): joint k's encoder on TIMx, the tick on TIM7. */
 static const unsigned encoder_timer[6] = {1u, 8u, 2u, 3u, 4u, 5u};
-#define TICK_IRQ 55u /* TIM7 */
 
 /* The tick's new compares take effect at the PWM timers' next update (their
  * preload, one 20 kHz period at most): the power stage's duties for the
@@ -54,6 +53,7 @@ static const struct {
     {"hse-fail", HIL_EMU_INJECT_HSE_FAIL},
     {"rx-flood", HIL_EMU_INJECT_RX_FLOOD},
     {"halt", HIL_EMU_INJECT_HALT},
+    {"estop-race", HIL_EMU_INJECT_ESTOP_RACE},
 };
 
 bool hil_emu_parse_inject(const char *text, enum hil_emu_inject *kind, double *at_s)
@@ -134,9 +134,33 @@ static bool write_step(struct hil_emu *e, const struct oclog_step *st)
     return oclog_write_step(e->log, &st->sample, &st->output);
 }
 
+/* The race's edge came: the injection's clock starts there (called before
+ * anything is timed from it). */
+static void race_fired(struct hil_emu *e)
+{
+    uint64_t at_ps = 0;
+    if (e->race_armed && f407emu_pin_at_fired(e->emu, &at_ps)) {
+        e->race_armed = false;
+        e->inject_ps = at_ps;
+    }
+}
+
+/* HIL mode: the power stage as the pins have it, counted (the session must
+ * never enable it, whatever the steps compute). */
+static void watch_hil_pins(struct hil_emu *e)
+{
+    struct f407emu_motors m;
+    f407emu_motors(e->emu, &m);
+    e->pins.checks++;
+    e->pins.enable_on += m.enable ? 1u : 0u;
+    e->pins.compare_on += m.compare_set ? 1u : 0u;
+    e->pins.edges = m.enable_edges;
+}
+
 /* One control tick has returned: read it as a probe would, log it. */
 static int take_tick(struct hil_emu *e)
 {
+    race_fired(e);
     struct ctl_inputs in;
     struct ctl_outputs out;
     uint32_t app_faults = 0, cycles = 0;
@@ -190,6 +214,9 @@ static int take_tick(struct hil_emu *e)
     if (e->injected && e->events.detect_ms < 0.0 && (app_faults & ~e->app_faults_at_inject) != 0u) {
         e->events.detect_ms = ms_since_injection(e);
         e->events.first_app_fault = app_faults & ~e->app_faults_at_inject;
+    }
+    if (e->samples) {
+        watch_hil_pins(e);
     }
     e->last_out = out;
     e->last_app_faults = app_faults;
@@ -267,8 +294,8 @@ static int take_reset(struct hil_emu *e)
     /* A new boot knows no session: the host opens another at its next step. */
     e->reopen_session = true;
     /* The stall was the old boot's; the new one takes its tick again. */
-    f407emu_irq_block(e->emu, TICK_IRQ, false);
-    f407emu_watch_irq(e->emu, TICK_IRQ);
+    f407emu_irq_block(e->emu, HIL_EMU_TICK_IRQ, false);
+    f407emu_watch_irq(e->emu, HIL_EMU_TICK_IRQ);
     /* The controller restarts at its boot: the replay must restart it too,
      * from the counts app_init() read, which the first tick's entry still
      * finds in app_storage (take_boot_counts). */
@@ -365,6 +392,7 @@ int hil_emu_open(struct hil_emu *e, struct hil_link *link, const char *elf, uint
 {
     memset(e, 0, sizeof(*e));
     e->events.reset_ms = e->events.motors_off_ms = e->events.motors_on_again_ms = -1.0;
+    e->events.enable_off_ms = -1.0;
     e->events.detect_ms = -1.0;
     e->inject = inject;
     e->inject_at_s = inject_at_s;
@@ -390,7 +418,7 @@ int hil_emu_open(struct hil_emu *e, struct hil_link *link, const char *elf, uint
                  "%s: no app_storage or ctl_telemetry symbol (not the F407 image?)", elf);
         return -1;
     }
-    f407emu_watch_irq(e->emu, TICK_IRQ);
+    f407emu_watch_irq(e->emu, HIL_EMU_TICK_IRQ);
     e->link = link;
     /* Boot until the first control tick has run: the link is set up by then
      * (bytes sent to a USART without its baud are lost, as on a board). */
@@ -437,6 +465,9 @@ static int wait_emulated(struct hil_link *link, uint8_t type, struct proto_frame
         if (hil_emu_run(e, deadline, true) != 0) {
             snprintf(link->error, sizeof(link->error), "%s", e->error);
             return -1;
+        }
+        if (e->samples) {
+            watch_hil_pins(e);
         }
     }
 }
@@ -537,9 +568,13 @@ static void watch_motors(struct hil_emu *e)
     if (!e->injected) {
         return;
     }
+    race_fired(e);
     struct f407emu_motors m;
     f407emu_motors(e->emu, &m);
     const bool on = motors_driven(&m);
+    if (!m.enable && e->events.enable_off_ms < 0.0) {
+        e->events.enable_off_ms = ms_since_injection(e);
+    }
     if (!on && e->events.motors_off_ms < 0.0) {
         e->events.motors_off_ms = ms_since_injection(e);
     } else if (on && e->events.motors_off_ms >= 0.0 && e->events.motors_on_again_ms < 0.0) {
@@ -592,7 +627,7 @@ static int inject_now(struct hil_emu *e, double t_s)
         return 0;
     }
     const uint64_t now = f407emu_time_ps(e->emu);
-    if (!e->injected && t_s >= e->inject_at_s) {
+    if (!e->injected && !e->race_armed && t_s >= e->inject_at_s) {
         e->injected = true;
         e->inject_ps = now;
         e->app_faults_at_inject = e->last_app_faults;
@@ -607,7 +642,7 @@ static int inject_now(struct hil_emu *e, double t_s)
             return 0;
         }
         case HIL_EMU_INJECT_TICK_STALL:
-            f407emu_irq_block(e->emu, TICK_IRQ, true);
+            f407emu_irq_block(e->emu, HIL_EMU_TICK_IRQ, true);
             return 0;
         case HIL_EMU_INJECT_RX_FLOOD:
             e->flood_end_ps = now + (uint64_t)(HIL_EMU_RX_FLOOD_S * 1e12);
@@ -616,6 +651,17 @@ static int inject_now(struct hil_emu *e, double t_s)
             f407emu_debug_halt(e->emu, true);
             e->halted = true;
             return 0;
+        case HIL_EMU_INJECT_ESTOP_RACE: {
+            /* Timed from the edge itself (race_fired()), inside the next
+             * driving tick's hal_motors_write. */
+            const uint32_t fn = f407emu_symbol(e->emu, "hal_motors_write");
+            if (fn == 0u) {
+                return fail(e, "estop-race: the image has no hal_motors_write symbol");
+            }
+            e->race_armed = true;
+            f407emu_pin_at(e->emu, fn, e->race_insns, 'E', 4u, true);
+            return 0;
+        }
         default:
             return 0;
         }
@@ -656,8 +702,10 @@ int hil_emu_remote_step(void *ctx, const struct ctl_inputs *in, float dt_s, stru
         f407emu_encoder_move(e->emu, encoder_timer[k], edges, index_after);
     }
     memcpy(e->last_counts, in->counts, sizeof(e->last_counts));
-    /* The e-stop loop as the plant has it (the sim's estop injection opens it). */
-    if (e->inject != HIL_EMU_INJECT_ESTOP_PULSE || e->injected) {
+    /* The e-stop loop as the plant has it (the sim's estop injection opens it);
+     * the race's opening stays. */
+    if ((e->inject != HIL_EMU_INJECT_ESTOP_PULSE || e->injected) &&
+        e->inject != HIL_EMU_INJECT_ESTOP_RACE) {
         f407emu_pin_set(e->emu, 'E', 4u, (in->flags & MONITOR_INPUT_ESTOP) != 0u);
     }
     /* Asked again every 20 periods until answered: a frame that reaches the

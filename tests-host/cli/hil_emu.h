@@ -29,8 +29,11 @@ enum hil_emu_inject {
     HIL_EMU_INJECT_HSE_FAIL,    /**< the crystal never starts (from power-on) */
     HIL_EMU_INJECT_RX_FLOOD,    /**< 1 s of random bytes on the link at full baud */
     HIL_EMU_INJECT_HALT,        /**< a debugger halts the core for 50 ms */
+    HIL_EMU_INJECT_ESTOP_RACE,  /**< the e-stop loop opens (and stays open) at an exact
+                                     instruction of hal_motors_write (race_insns) */
 };
 
+#define HIL_EMU_TICK_IRQ      55u /**< the control tick's interrupt: TIM7 (docs/board.md) */
 #define HIL_EMU_ESTOP_PULSE_S 0.0003
 #define HIL_EMU_RX_FLOOD_S    1.0
 #define HIL_EMU_HALT_S        0.05
@@ -41,6 +44,8 @@ struct hil_emu_events {
     double reset_ms;      /**< the first reset after the injection */
     double motors_off_ms; /**< the first moment every output was off (enable low or all duty 0) */
     double motors_on_again_ms; /**< driven again after that, without a new command */
+    double enable_off_ms;      /**< the first moment the drivers' effective enable (the board's
+                                    monostable) was off */
     uint32_t resets;
     uint32_t ticks_missing;   /**< sim steps that found no control tick */
     uint32_t app_faults_end;  /**< the firmware's APP_FAULT_* bits at the end */
@@ -93,6 +98,17 @@ struct hil_emu {
     bool reopen_session;    /**< reset: the host opens a new session at its next step */
     bool halted;
     bool stall_released;
+    uint32_t race_insns; /**< estop-race: instructions into hal_motors_write */
+    bool race_armed;
+    /** HIL mode on the emulated board (hil --emulate --samples yes): HIL_START
+     * and HIL_SAMPLEs over USART3; the pins are checked at every tick. */
+    bool samples;
+    struct hil_emu_pins {
+        uint32_t checks;     /**< ticks and steps at which the pins were read */
+        uint32_t enable_on;  /**< of them with the drivers' effective enable on */
+        uint32_t compare_on; /**< of them with a PWM compare not zero */
+        uint32_t edges;      /**< PD4's rising edges since power-on */
+    } pins;
     uint64_t flood_end_ps, flood_next_ps;
     uint32_t flood_rng;
     char error[240];

@@ -4,8 +4,12 @@
 #    crystal fails (the fault raised, the timers set from the clock that runs);
 #  - closed loop: the circle and the ellipse against `omnicaster sim` on the
 #    same run (rms within 2 %), each log replayed bit for bit;
-#  - every board injection (estop-pulse, tick-stall, hse-fail, rx-flood, halt),
-#    with what the board must do at its pins;
+#  - every board injection (estop-pulse, estop-race, tick-stall, hse-fail,
+#    rx-flood, halt),
+#    with what the board must do at its pins (the drivers' enable is the driver
+#    board's monostable, retriggered by the tick's pulses on PD4);
+#  - a HIL session (HIL_START, HIL_SAMPLEs over USART3, 50 ms host latency):
+#    the power stage held off, no watchdog reset;
 #  - a watchdog reset, reported at the next boot; a stack overflow caught by
 #    the MPU guard (MemManage) in the F407 crash-test image and reported at the
 #    next boot; a wrong register write failing the run with its name and PC.
@@ -66,6 +70,33 @@ if echo "$out" | grep -q "exception=4 " && [ -n "$cfsr" ] && [ $((cfsr & 0x10)) 
 else
     bad "stack overflow on the emulated F407: $out"
 fi
+
+# ---- The fault record: kept across pin resets until a CLEAR_FAULT -------------
+# The crash image's record (MemManage at boot 1) and a watchdog reset's (the
+# first boot's tick stalled): each reported on every GET_INFO of two more
+# boots (the reset button), with its interlock in STATUS, naming the boot
+# that crashed; gone after a CLEAR_FAULT, and after one more reset too.
+check_record() { # what image stall kind fault_bit
+    out=$("$bin" info --emulate "$2" --stall-tick "$3" --pin-resets 2 --clear-fault yes \
+        --status yes 2>&1)
+    reports=$(echo "$out" | grep -c "^fault_report: .* kind=$4 .*crashed_boot=1 ")
+    held=$(echo "$out" | grep "^status:" | head -n 3 | grep -c "app_faults=.*")
+    boots=$(echo "$out" | grep "^info:" | sed -n 's/.* boot_count=\([0-9]*\).*/\1/p' | tr '\n' ' ')
+    faults=$(echo "$out" | grep "^status:" | sed -n 's/.*app_faults=\(0x[0-9a-f]*\).*/\1/p' | tr '\n' ' ')
+    set -- "$1" "$2" "$3" "$4" "$5" $faults
+    fb=$5
+    if [ "$reports" = 3 ] && [ "$held" = 3 ] && [ "$boots" = "2 3 4 4 5 " ] &&
+        [ $(($6 & fb)) -ne 0 ] && [ $(($7 & fb)) -ne 0 ] && [ $(($8 & fb)) -ne 0 ] &&
+        [ $(($9 & fb)) -eq 0 ] && [ $((${10} & fb)) -eq 0 ] &&
+        echo "$out" | grep -q "^clear_fault: result=0" &&
+        [ "$(echo "$out" | grep -c '^fault_report: none')" = 2 ]; then
+        ok "$1: reported at boots 2, 3, 4 (two pin resets) with crashed_boot=1, app_faults $faults; cleared for good"
+    else
+        bad "$1: $out"
+    fi
+}
+check_record "stack overflow record" "$crash" no exception 0x100
+check_record "watchdog record" "$elf" yes watchdog 0x200
 
 # ---- Closed loop against the host simulation ---------------------------------
 # The F407 tick's budget: the controller's 2000 instructions (docs/step-cost.md,
@@ -137,6 +168,23 @@ if [ -n "$off" ] && awk -v t="$off" 'BEGIN { exit !(t >= 0 && t < 0.05) }' &&
 else
     bad "estop-pulse: $out"
 fi
+# The e-stop loop opens inside hal_motors_write, N instructions after its entry
+# (between its e-stop check and the enable edge, and during the compares'
+# writes; the emulator drives PE4 before that instruction): the drivers are off
+# once the PWM's preloaded compares update (50 us), not driven on until the
+# next tick (1 ms, measured with the old hal_motors_write).
+for n in 10 40 80 120; do
+    out=$("$bin" hil --emulate "$elf" --velocity 0,0.3,0 $start --duration 0.7 \
+        --inject estop-race@0.5 --race-insn $n --out "$tmp/race.oclog" 2>&1)
+    off=$(field motors_off_ms "$out")
+    af=$(field app_faults "$out")
+    if [ -n "$off" ] && awk -v t="$off" 'BEGIN { exit !(t >= 0 && t < 0.1) }' &&
+        [ "$(field motors_on_again_ms "$out")" = -1.000 ] && [ -n "$af" ] && [ $((af & 0x2)) -ne 0 ]; then
+        ok "estop-race at instruction $n of hal_motors_write: drivers off ${off} ms after the edge, for good"
+    else
+        bad "estop-race at instruction $n: $out"
+    fi
+done
 # The control interrupt stops: the watchdog resets the board, the motors stay off,
 # and the next boot reports the watchdog.
 out=$(run_inject tick-stall@0.5 1.2)
@@ -149,6 +197,23 @@ if [ "$(field fault "$out")" = watchdog-reset ] && [ "$(field resets "$out")" = 
     ok "tick-stall: watchdog reset ${reset} ms after the stall, motors off from $(field motors_off_ms "$out") ms, APP_FAULT_WATCHDOG at the next boot"
 else
     bad "tick-stall: $out"
+fi
+# The dynamic enable: no tick, no pulse, so the driver board's monostable drops
+# the drivers within its 1.5 ms, long before the watchdog's reset.
+eoff=$(field enable_off_ms "$out")
+if [ -n "$eoff" ] && awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
+    ok "tick-stall: the drivers' enable (the monostable) off ${eoff} ms after the stall"
+else
+    bad "tick-stall: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
+fi
+# The watchdog's record names where the hung boot was: the velocity mode (3),
+# the last tick's count, the main loop asleep (6) as the tick stopped.
+if [ "$(field report_kind "$out")" = 2 ] && [ "$(field report_crashed_boot "$out")" = 1 ] &&
+    [ "$(field report_tick_mode "$out")" = 3 ] && [ "$(field report_main_stage "$out")" = 6 ] &&
+    [ "$(field report_tick_step "$out")" -gt 400 ]; then
+    ok "tick-stall: the watchdog record: boot 1, mode velocity, tick $(field report_tick_step "$out"), main loop stage 6 (asleep)"
+else
+    bad "tick-stall: the watchdog record: $out"
 fi
 out=$("$bin" replay "$tmp/inject.oclog" --check 2>&1)
 if echo "$out" | grep -q " mismatches=0" && echo "$out" | grep -q "boots=1"; then
@@ -190,10 +255,30 @@ fi
 # A debugger halt of 50 ms.
 out=$(run_inject halt@0.5 1.5)
 echo "check_emu: halt: $out"
-if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ]; then
-    ok "halt: no watchdog reset while halted (DBGMCU freeze), motors_off_ms=$(field motors_off_ms "$out")"
+eoff=$(field enable_off_ms "$out")
+if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ] && [ -n "$eoff" ] &&
+    awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
+    ok "halt: no watchdog reset while halted (DBGMCU freeze); the drivers' enable off ${eoff} ms after the halt (the monostable, no more pulses)"
 else
-    bad "halt: $out"
+    bad "halt: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
+fi
+
+# ---- HIL mode on the emulated board: the power stage held off ----------------
+# HIL_START and HIL_SAMPLEs over USART3, 50 ms of host latency on every frame
+# (a USB-serial adapter's): the steps compute duties (max_duty), but the board
+# never pulses the enable, every compare stays zero, and the watchdog waits.
+out=$("$bin" hil --emulate "$elf" --samples yes --velocity 0,0.3,0 --duration 0.04 \
+    --host-latency-ms 50 --out "$tmp/samples.oclog" 2>&1)
+echo "check_emu: HIL session: $out"
+md=$(field max_duty "$out")
+if [ "$(field steps "$out")" = 40 ] && [ "$(field resets "$out")" = 0 ] &&
+    [ "$(field hil_enable_edges "$out")" = 0 ] && [ "$(field hil_enable_on "$out")" = 0 ] &&
+    [ "$(field hil_compare_on "$out")" = 0 ] && [ "${out#*hil_pin_checks=}" != "$out" ] &&
+    [ "$(field hil_pin_checks "$out")" -gt 40 ] && [ -n "$md" ] &&
+    awk -v d="$md" 'BEGIN { exit !(d > 0) }'; then
+    ok "HIL session, 50 ms host latency: 40 samples, no reset, max_duty=$md computed, the enable never pulsed and every compare zero at $(field hil_pin_checks "$out") checks"
+else
+    bad "HIL session: $out"
 fi
 
 # A host whose frames come 150 ms late, but every 20 ms: the board homes and
@@ -222,5 +307,7 @@ expect_bad "--lsi-hz out of range" "17000 to 47000" "$bin" hil --emulate "$elf" 
 expect_bad "info --lsi-hz out of range" "17000 to 47000" "$bin" info --emulate "$elf" --lsi-hz 5
 expect_bad "--profile on QEMU" "need --emulate" "$bin" hil --qemu "$elf" --trajectory circle \
     --profile "$tmp/p" --out "$tmp/x.oclog"
+expect_bad "--samples on QEMU" "needs --emulate" "$bin" hil --qemu "$elf" --trajectory circle \
+    --samples yes --out "$tmp/x.oclog"
 
 finish "check_emu: all $lib_checks checks passed"
