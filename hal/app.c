@@ -87,6 +87,25 @@ static bool motion_kind(uint8_t kind)
            kind == CTL_CMD_HOME;
 }
 
+/*
+ * The controller's estimate at rest, as the last step left it: body speed,
+ * turn rate and every steering rate below APP_REST_* (a CLEAR_FAULT re-arms
+ * only a robot at rest: the motors are off in IDLE, but a robot cut at speed
+ * still rolls). Not inlined: a clear's path only.
+ */
+__attribute__((noinline)) static bool estimate_at_rest(const struct ctl *ctl)
+{
+    const float *nu = ctl->est.nu;
+    const float *rate = ctl->est.joint_rate_rad_s;
+    bool still = ctl->est.valid &&
+                 nu[0] * nu[0] + nu[1] * nu[1] < APP_REST_SPEED_M_S * APP_REST_SPEED_M_S &&
+                 fmath_absf(nu[2]) < APP_REST_RATE_RAD_S;
+    for (unsigned c = 0; c < ROBOT_NCHAIN; c++) {
+        still = still && fmath_absf(rate[2u * c + 1u]) < APP_REST_STEER_RAD_S; /* steer c */
+    }
+    return still;
+}
+
 /* The command of a step that takes none: CTL_CMD_NONE, every field zero. */
 static const struct ctl_command no_command;
 
@@ -176,6 +195,8 @@ void app_control_tick(struct app *app)
         } else if (kind == CTL_CMD_CLEAR_FAULT) {
             if (app->ctl.mode != CTL_MODE_IDLE) {
                 reason = PROTO_REASON_NOT_IDLE;
+            } else if (!estimate_at_rest(&app->ctl)) {
+                reason = PROTO_REASON_NOT_AT_REST;
             } else if (!hal_estop_release()) {
                 reason = PROTO_REASON_ESTOP;
             }

@@ -45,6 +45,11 @@
 #define APP_TELEMETRY_MAX_TICKS     10000u
 #define APP_GAIN_KP_MAX_1_S2        400.0f
 #define APP_GAIN_KV_MAX_1_S         80.0f
+/** At rest for CLEAR_FAULT (issue 16): the estimated body speed and every
+ * steering rate below these (docs/safety.md). */
+#define APP_REST_SPEED_M_S   0.005f
+#define APP_REST_RATE_RAD_S  0.02f
+#define APP_REST_STEER_RAD_S 0.05f
 /** Watchdog timeout, at least this many control periods at the fastest LSI. */
 #define APP_WATCHDOG_PERIODS 8u
 /** ...and never below this, so that a long main-loop pass (a frame) is covered. */

@@ -1082,6 +1082,43 @@ static void a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays(vo
     assert_int_equal(h->status.rx_stale, 1u); /* and STATUS reports it */
 }
 
+/* Found by fuzz_session: an e-stop pulse at 0.3 m/s cuts the motors and the
+ * robot rolls on; a CLEAR_FAULT 20 ms later was taken at 84 mm/s and re-armed
+ * a moving robot. Now it is refused NOT_AT_REST until the estimate is still. */
+static void a_clear_fault_is_refused_while_the_robot_still_rolls(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    const float v[3] = {0.0f, 0.3f, 0.0f};
+    (void)app_plant_command(h, CTL_CMD_VELOCITY, v);
+    assert_int_equal(app_plant_run(h, 500), 0);
+    fake_hal.estop_latched = true; /* a pulse between two ticks */
+    assert_int_equal(app_plant_run(h, 20), 0);
+    assert_true((app->faults & APP_FAULT_ESTOP) != 0u);
+    double speed, rate;
+    app_plant_speed(h, &speed, &rate);
+    assert_true(speed > 0.02); /* the motors are off, the robot rolls */
+    uint32_t seq = app_plant_send(h, PROTO_CLEAR_FAULT, NULL, 0);
+    assert_int_equal(app_plant_run(h, 3), 0);
+    struct proto_ack a;
+    assert_true(app_plant_ack(h, PROTO_CLEAR_FAULT, seq, &a));
+    assert_int_equal(a.result, PROTO_REFUSED);
+    assert_int_equal(a.reason, PROTO_REASON_NOT_AT_REST);
+    assert_true((app->faults & APP_FAULT_ESTOP) != 0u);
+    assert_true(fake_hal.estop_latched); /* the latch stays too */
+    /* At rest, the same clear is taken. */
+    while (speed > 0.001 && h->ticks < 5000u) {
+        assert_int_equal(app_plant_tick(h), 0);
+        app_plant_speed(h, &speed, &rate);
+    }
+    assert_int_equal(app_plant_run(h, 50), 0);
+    seq = app_plant_send(h, PROTO_CLEAR_FAULT, NULL, 0);
+    assert_int_equal(app_plant_run(h, 3), 0);
+    assert_true(app_plant_ack(h, PROTO_CLEAR_FAULT, seq, &a));
+    assert_int_equal(a.result, PROTO_OK);
+    assert_int_equal(app->faults, 0u);
+}
+
 /* HIL mode never powers the motors: the steps compute duties and the board
  * reports them, but the power stage is held off; the watchdog waits longer. */
 static void a_hil_session_holds_the_power_stage_off_whatever_the_steps_compute(void **state)
@@ -1150,6 +1187,7 @@ int main(void)
             setup_plant),
         cmocka_unit_test_setup(a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays,
                                setup_plant),
+        cmocka_unit_test_setup(a_clear_fault_is_refused_while_the_robot_still_rolls, setup_plant),
         cmocka_unit_test_setup(a_hil_session_holds_the_power_stage_off_whatever_the_steps_compute,
                                setup),
     };
