@@ -9,6 +9,7 @@
 #   make flash    program a board over ST-Link with openocd (docs/board.md)
 #   make golden   regenerate tests-host/logs/ from QEMU runs, saying what changed
 #   make fuzz     run every fuzz target for FUZZ_SECONDS (default 60) each
+#   make fuzz-cov line coverage of hal/app.c and control/ by fuzz_session's corpus
 #   make deps     install the Debian packages the build and tests need
 #   make format   reformat the sources with clang-format
 #   V=1           show the commands
@@ -110,7 +111,7 @@ OMNICASTER_TEST := $(TESTDIR)/omnicaster
 TARGET_LIB_OBJ  := $(call tgt_obj,$(LIB_SRC))
 
 .PHONY: all host test run bench deps deps-check format format-check clean target-lib \
-        firmware size flash golden fuzz FORCE
+        firmware size flash golden fuzz fuzz-cov FORCE
 .DEFAULT_GOAL := all
 
 all: host
@@ -305,12 +306,20 @@ FUZZ_CC      := clang
 FUZZDIR      := $(BUILD)/fuzz
 FUZZ_CFLAGS  := $(WARNINGS) $(FPFLAGS) -g -O1 -fsanitize=fuzzer,address,undefined \
                 -fno-sanitize-recover=undefined $(INCLUDES) $(HOST_DEFS)
-FUZZ_TARGETS := frame app log params csv
+FUZZ_TARGETS := frame app session log params csv
 FUZZ_BINS    := $(addprefix $(FUZZDIR)/fuzz_,$(FUZZ_TARGETS))
 FUZZ_SECONDS ?= 60
 $(FUZZDIR)/fuzz_frame: tests-host/fuzz/fuzz_frame.c hal/protocol.c
 $(FUZZDIR)/fuzz_app: tests-host/fuzz/fuzz_app.c hal/app.c tests-host/fake_hal.c $(LIB_SRC) \
 	$(PROTO_SRC)
+# The plant is the harness's physics, not code under test: optimised and not
+# instrumented, so that an input of 3 s in closed loop runs in well under one.
+FUZZ_PLANT_OBJ := $(patsubst %.c,$(FUZZDIR)/obj/%.o,$(ORACLE_SRC) tests-host/cli/oracle_bridge.c)
+$(FUZZ_PLANT_OBJ): $(FUZZDIR)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(Q)$(FUZZ_CC) $(WARNINGS) $(FPFLAGS) -O2 -g $(INCLUDES) $(HOST_DEFS) -MMD -MP -c -o $@ $<
+$(FUZZDIR)/fuzz_session: tests-host/fuzz/fuzz_session.c tests-host/app_plant.c hal/app.c \
+	tests-host/fake_hal.c $(LIB_SRC) $(PROTO_SRC) $(FUZZ_PLANT_OBJ)
 $(FUZZDIR)/fuzz_log: tests-host/fuzz/fuzz_log.c tests-host/cli/replay.c tests-host/cli/oclog.c \
 	tests-host/cli/hil.c tests-host/cli/cli.c tests-host/cli/params_file.c tests-host/cli/textio.c \
 	$(LIB_SRC) $(PROTO_SRC)
@@ -320,10 +329,29 @@ $(FUZZDIR)/fuzz_csv: tests-host/fuzz/fuzz_csv.c tests-host/cli/textio.c
 $(FUZZ_BINS):
 	@mkdir -p $(dir $@)
 	@echo "  FUZZ    $@"
-	$(Q)$(FUZZ_CC) $(FUZZ_CFLAGS) -MMD -MP -MF $@.d -o $@ $(filter %.c,$^) -lm
+	$(Q)$(FUZZ_CC) $(FUZZ_CFLAGS) -MMD -MP -MF $@.d -o $@ $(filter %.c %.o,$^) -lm
 
 fuzz: $(FUZZ_BINS)
 	$(Q)sh tests-host/scripts/check_fuzz.sh $(FUZZ_SECONDS) $(FUZZDIR)
+
+# Line coverage of hal/app.c and control/ by fuzz_session's corpus, replayed
+# once (not fuzzed) by a build with clang's source coverage: make fuzz-cov
+# [FUZZ_COV_CORPUS=dirs], by default the committed seeds.
+FUZZ_COV_CORPUS ?= tests-host/fuzz/corpus/session
+FUZZ_COV_BIN    := $(FUZZDIR)/cov/session
+$(FUZZ_COV_BIN): tests-host/fuzz/fuzz_session.c tests-host/app_plant.c hal/app.c \
+	tests-host/fake_hal.c $(LIB_SRC) $(PROTO_SRC) $(FUZZ_PLANT_OBJ)
+	@mkdir -p $(dir $@)
+	$(Q)$(FUZZ_CC) $(WARNINGS) $(FPFLAGS) -g -O1 -fsanitize=fuzzer -fprofile-instr-generate \
+		-fcoverage-mapping $(INCLUDES) $(HOST_DEFS) -o $@ $(filter %.c %.o,$^) -lm
+fuzz-cov: $(FUZZ_COV_BIN)
+	$(Q)rm -f $(FUZZDIR)/cov/session.profraw
+	$(Q)LLVM_PROFILE_FILE=$(FUZZDIR)/cov/session.profraw $< -runs=0 $(FUZZ_COV_CORPUS) \
+		2>$(FUZZDIR)/cov/session.log || { tail -n 20 $(FUZZDIR)/cov/session.log; exit 1; }
+	$(Q)grep '^fuzz_session:' $(FUZZDIR)/cov/session.log
+	$(Q)llvm-profdata merge -o $(FUZZDIR)/cov/session.profdata $(FUZZDIR)/cov/session.profraw
+	$(Q)llvm-cov report $< -instr-profile=$(FUZZDIR)/cov/session.profdata hal/app.c \
+		$(wildcard control/*.c)
 
 FORCE:
 

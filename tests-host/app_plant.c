@@ -19,6 +19,9 @@ static void drain(struct app_plant *h)
         if (!proto_parser_feed(&h->parser, fake_hal.tx[i], &f)) {
             continue;
         }
+        if (f.type >= PROTO_ACK && f.type < PROTO_ACK + 8u) {
+            h->received[f.type - PROTO_ACK]++;
+        }
         struct proto_ack a;
         if (f.type == PROTO_ACK && proto_unpack_ack(&f, &a)) {
             h->acks[h->acks_n % APP_PLANT_ACKS] = a;
@@ -107,6 +110,12 @@ int app_plant_tick(struct app_plant *h)
     drain(h);
     h->ticks++;
     return r;
+}
+
+void app_plant_poll(struct app_plant *h)
+{
+    app_poll(h->app);
+    drain(h);
 }
 
 int app_plant_run(struct app_plant *h, uint32_t n)

@@ -55,6 +55,7 @@ struct app_plant {
     struct proto_telemetry telemetry; /**< the last TELEMETRY received */
     struct proto_status status;       /**< the last STATUS received */
     uint32_t status_n;
+    uint32_t received[8]; /**< frames received by type: PROTO_ACK + i, i < 8 */
     /* The last frame sent, as it went on the line (a replay's bytes). */
     uint8_t last_wire[PROTO_WIRE_MAX];
     size_t last_wire_n;
@@ -76,6 +77,9 @@ int app_plant_init(struct app_plant *h, uint32_t rate_hz, const double phi_rad[3
 
 /** One control period (see above). @return 0, or -1 if the plant failed. */
 int app_plant_tick(struct app_plant *h);
+
+/** One more main-loop pass within the period (frames sent since are handled), its output parsed. */
+void app_plant_poll(struct app_plant *h);
 
 /** @p n periods. @return 0 or -1 (the first failure). */
 int app_plant_run(struct app_plant *h, uint32_t n);

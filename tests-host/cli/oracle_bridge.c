@@ -28,7 +28,7 @@ void oracle_bridge_q(const float phi_rad[3], double q[ORACLE_NQ])
         q[i] = 0.0;
     }
     for (int i = 0; i < 3; i++) {
-        q[3 + i] = phi_rad[i];
+        q[3 + i] = (double)phi_rad[i];
     }
 }
 
