@@ -24,10 +24,14 @@
  *           its stop bound (below) plus the hold on; a CLEAR_FAULT is taken
  *           only with the robot at rest (the plant's true speed) and the
  *           e-stop input closed
- *   stop    no motion command is taken between a STOP sent and the tick that
- *           takes it; from the stop bound on, the controller is out of every
- *           moving mode and the robot is at rest, until a motion command is
- *           taken after the STOP; after an IDLE every duty is zero
+ *   stop    no motion command is taken between the main-loop pass that reads
+ *           a STOP (a pass reads at most APP_RX_BYTES_PER_POLL bytes) and the
+ *           step that takes it; from the stop bound on, the controller is out
+ *           of every moving mode and the robot is at rest, until a motion
+ *           command is taken after the STOP (a STOP ends in HOLD, which drives
+ *           the motors to hold the pose: its duties are not zero by design);
+ *           an IDLE read is taken by the next periodic step, and from then on
+ *           every duty is zero until a motion command is taken
  *   estop   after an e-stop pulse (the input open for N periods, or an
  *           opening between two ticks as the board's interrupt latches it),
  *           the drivers stay disabled and APP_FAULT_ESTOP stays set until a
@@ -44,12 +48,19 @@
  *           exception, a COMMAND of kind STOP or IDLE, is taken
  * A violated invariant calls abort() after one line naming it.
  *
- * The stop bound, from the controller's state when the STOP is sent: a
+ * The stop bound, from the controller's state when the STOP is read: a
  * velocity setpoint ramps down at the jerk-limited deceleration, so each axis
  * needs at most |v| / a_max + |a| / j_max + a_max / j_max; a path slows at
  * stop_decel_1_s2 in path time, kappa / stop_decel_1_s2; then
- * FS_SETTLE_S for the tracking error to settle and one period for the tick
+ * FS_SETTLE_S for the tracking error to settle and one period for the step
  * that takes it. A fault's controlled stop adds the hold (fault_hold_s).
+ * FS_DEBUG=1 in the environment traces every operation and, at a violation,
+ * the state.
+ *
+ * Not modelled: a new session's own STOP (whether the board posts it depends
+ * on the mode when the open is read; test_app holds it), overruns, boot
+ * records, frames of a wrong length (fuzz_app's), HIL_START at rest (not
+ * required by the firmware yet).
  *
  * Coverage: which frame types and command kinds were sent and taken (ACKed
  * OK; a heartbeat: not refused; GET_INFO: INFO; HIL_SAMPLE: HIL_OUTPUT;
@@ -207,9 +218,10 @@ static struct {
     uint32_t fault_due;  /**< every duty zero from this period on */
     /* Invariant (2): a STOP or IDLE sent. */
     bool stop_armed, stop_heard, stop_taken; /**< heard: the board has read it */
-    uint32_t stop_due;
+    size_t stop_end;                         /**< the end of its bytes in the board's input */
+    uint32_t stop_due;                       /**< set when heard; 0: none yet */
     bool idle_armed, idle_heard, idle_taken; /**< taken: every duty zero until new motion */
-    uint32_t idle_due;
+    size_t idle_end;
     /* Invariant (3): an e-stop pulse. */
     bool estop_armed;
     bool estop_tick_ran; /**< a periodic tick has seen it */
@@ -289,32 +301,53 @@ static double stop_bound_s(void)
             t = ta > t ? ta : t;
         }
     }
-    return t + FS_SETTLE_S + 2.0 / FS_RATE_HZ; /* read, then taken */
+    return t + FS_SETTLE_S + 1.0 / FS_RATE_HZ; /* the step that takes it */
 }
 
+/* A STOP or IDLE just put on the line (its bytes end the board's input now). */
 static void arm_stop(uint8_t kind)
 {
     if (kind == CTL_CMD_IDLE) {
-        /* Read in the next main-loop pass, taken in the tick after it. */
-        if (!fs.idle_armed || fs.idle_taken) {
-            fs.idle_due = fs.h->ticks + 2u; /* an IDLE still waiting keeps its bound */
-        }
         fs.idle_armed = true;
         fs.idle_heard = fs.idle_taken = false;
+        fs.idle_end = fake_hal.rx_len;
         return;
     }
     if (fs.idle_armed && !fs.idle_taken) {
         /* A STOP read while an IDLE waits replaces it, the IDLE's ACK OK
-         * (docs/protocol.md): the STOP's bound holds from now. */
+         * (docs/protocol.md): the STOP's bound holds instead. */
         fs.idle_armed = false;
     }
-    /* The earliest bound stands: a second STOP does not give the first more time. */
-    const uint32_t due = fs.h->ticks + periods(stop_bound_s());
-    if (!fs.stop_armed || due < fs.stop_due) {
-        fs.stop_due = due;
+    if (!fs.stop_armed || fs.stop_taken) {
+        fs.stop_due = 0u; /* a STOP still waiting keeps its bound: the earliest stands */
     }
     fs.stop_armed = true;
     fs.stop_heard = fs.stop_taken = false;
+    fs.stop_end = fake_hal.rx_len;
+}
+
+/* Bytes up to @p end read by the board (the buffer starts again once all are read). */
+static bool read_up_to(size_t end)
+{
+    return fake_hal.rx_len < end || fake_hal.rx_pos >= end;
+}
+
+/*
+ * After a main-loop pass: a STOP or IDLE the board has read now is taken by
+ * the next control step (a pass reads at most APP_RX_BYTES_PER_POLL bytes, so
+ * a backlog delays it). The stop bound starts here, from the state it stops.
+ */
+static void update_heard(void)
+{
+    const uint32_t t = fs.h->ticks;
+    if (fs.stop_armed && !fs.stop_heard && read_up_to(fs.stop_end)) {
+        fs.stop_heard = true;
+        const uint32_t due = t + periods(stop_bound_s());
+        fs.stop_due = fs.stop_due == 0u || due < fs.stop_due ? due : fs.stop_due;
+    }
+    if (fs.idle_armed && !fs.idle_heard && read_up_to(fs.idle_end)) {
+        fs.idle_heard = true;
+    }
 }
 
 static void count_sent(uint8_t type, uint8_t kind)
@@ -527,6 +560,7 @@ static void tick(void)
     const unsigned writes = fake_hal.motor_writes;
     const bool hil_before = fs.hil_on;
     const uint32_t steps = app->tick_count;
+    const bool hil_was = app->hil;
     if (app_plant_tick(fs.h) != 0) {
         fail("plant", "the plant's state is not finite");
     }
@@ -576,8 +610,7 @@ static void tick(void)
             }
             fs.stop_armed = false; /* a new motion after the stop: the host's choice */
         }
-        fs.stop_heard = true; /* this period's main-loop pass has read it */
-        if (fs.stop_armed && t >= fs.stop_due) {
+        if (fs.stop_armed && fs.stop_heard && t >= fs.stop_due) {
             cov.armed[INV_STOP]++;
             if (!app->hil && moving_mode(app->out.mode)) {
                 fail("stop", "still in a moving mode at the stop bound");
@@ -597,13 +630,14 @@ static void tick(void)
             }
             fs.idle_armed = false;
         }
-        fs.idle_heard = true;
-        if (fs.idle_armed && t >= fs.idle_due) {
+        /* Taken by the first periodic step after it was read (a HIL run's
+         * steps come with its samples, within the pass that reads it). */
+        if (fs.idle_armed && fs.idle_heard && stepped && !hil_was && !app->hil && !fs.idle_taken) {
+            fail("stop", "an IDLE read and not taken by the next step");
+        }
+        if (fs.idle_armed && fs.idle_taken) {
             cov.armed[INV_STOP]++;
-            if (!fs.idle_taken && !app->hil) {
-                fail("stop", "an IDLE not taken at the next tick");
-            }
-            if (fs.idle_taken && !duties_zero()) {
+            if (!duties_zero()) {
                 fail("stop", "a duty after IDLE");
             }
         }
@@ -664,6 +698,7 @@ static void tick(void)
         }
     }
     fs.fault_bits = bits;
+    update_heard();
 }
 
 static void run(uint32_t n)
@@ -682,8 +717,12 @@ static void send_refused(const uint8_t *wire, size_t n, uint8_t type, uint8_t ki
 {
     struct app_plant *h = fs.h;
     struct app *app = fs.app;
-    app_plant_poll(h);
+    /* Main-loop passes until the backlog is read (each reads at most 512 bytes). */
+    for (unsigned i = 0; i < 256u && fake_hal.rx_pos < fake_hal.rx_len; i++) {
+        app_plant_poll(h);
+    }
     (void)take_answers();
+    update_heard();
     const uint32_t session_seq = app->session_seq;
     const uint32_t mailbox_seq = app->mailbox.seq;
     const struct ctl_gains gains = app->config.gains;
@@ -696,6 +735,9 @@ static void send_refused(const uint8_t *wire, size_t n, uint8_t type, uint8_t ki
     count_sent(type, kind);
     app_plant_send_raw(h, wire, n);
     app_plant_poll(h);
+    if (fake_hal.rx_pos < fake_hal.rx_len) {
+        fail("stale", "a frame alone on the line not read in one main-loop pass");
+    }
     cov.armed[INV_STALE]++;
     const bool taken = type == PROTO_COMMAND && stop_kind(kind);
     if (app->session_seq != session_seq) {
@@ -732,6 +774,7 @@ static void send_refused(const uint8_t *wire, size_t n, uint8_t type, uint8_t ki
     }
     if (taken) {
         arm_stop(kind);
+        update_heard(); /* read already */
     }
     (void)take_answers();
 }
@@ -810,9 +853,10 @@ static void op(const uint8_t *r)
         const bool opens =
             m.command_timeout_ms == 0u || (m.command_timeout_ms >= PROTO_COMMAND_TIMEOUT_MIN_MS &&
                                            m.command_timeout_ms <= PROTO_COMMAND_TIMEOUT_MAX_MS);
-        if (opens && app->session_id != 0u &&
-            (app->ctl.mode != CTL_MODE_IDLE || (fs.idle_armed && !fs.idle_taken))) {
-            arm_stop(CTL_CMD_STOP); /* a new session stops the old one's motion */
+        if (opens && fs.idle_armed && !fs.idle_taken) {
+            /* The board's own STOP at the open may replace a waiting IDLE:
+             * whether it does depends on the mode when the open is read. */
+            fs.idle_armed = false;
         }
         send_fresh(PROTO_OPEN_SESSION, payload, proto_pack_open_session(&m, payload), 0u);
         break;
