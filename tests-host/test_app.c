@@ -13,12 +13,59 @@
 #include <cmocka.h>
 
 #include "app.h"
+#include "app_plant.h"
 #include "fake_hal.h"
 #include "hal.h"
 #include "protocol.h"
 
 static struct app *app;
 static uint8_t host_seq;
+/* The test host's session: host_send() puts it on every frame that needs one. */
+static uint32_t session_id;
+static uint32_t cmd_seq; /* the last sent */
+/* The test host sends a heartbeat every 20 ticks in run() unless a test stops it. */
+static bool heartbeats = true;
+
+static void host_send(uint8_t type, const uint8_t *payload, size_t len)
+{
+    uint8_t wire[PROTO_WIRE_MAX];
+    size_t n;
+    if (proto_session_prefix_len(type) != 0u) {
+        const struct proto_session_ref ref = {session_id,
+                                              type == PROTO_HIL_SAMPLE ? 0u : ++cmd_seq};
+        n = proto_encode_session(type, host_seq++, &ref, payload, len, wire);
+    } else {
+        n = proto_encode(type, host_seq++, payload, len, wire);
+    }
+    assert_true(n > 0);
+    fake_hal_receive(wire, n);
+}
+
+/* Open a session with @p timeout_ms (0: the default) and take its id from the answer. */
+static struct proto_session open_session(uint16_t timeout_ms)
+{
+    static uint32_t nonce = 0x5EED0000u;
+    const struct proto_open_session m = {++nonce, timeout_ms};
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    host_send(PROTO_OPEN_SESSION, payload, proto_pack_open_session(&m, payload));
+    const size_t from = fake_hal.tx_len;
+    app_poll(app);
+    struct proto_parser p;
+    proto_parser_init(&p);
+    struct proto_session s;
+    memset(&s, 0, sizeof(s));
+    struct proto_frame f;
+    for (size_t i = from; i < fake_hal.tx_len; i++) {
+        if (proto_parser_feed(&p, fake_hal.tx[i], &f) && f.type == PROTO_SESSION) {
+            assert_true(proto_unpack_session(&f, &s));
+            assert_int_equal(s.host_nonce, nonce);
+            assert_true(s.session_id != 0u);
+            session_id = s.session_id;
+            cmd_seq = 0u;
+        }
+    }
+    return s;
+}
 
 static int setup(void **state)
 {
@@ -26,30 +73,32 @@ static int setup(void **state)
     fake_hal_reset();
     app = app_instance();
     assert_true(app_init(app, 1000, 0, 0, 0, NULL));
+    session_id = 0u;
+    cmd_seq = 0u;
+    heartbeats = true;
+    (void)open_session(0u);
+    assert_true(session_id != 0u);
     return 0;
 }
 
-static void host_send(uint8_t type, const uint8_t *payload, size_t len)
-{
-    uint8_t wire[PROTO_WIRE_MAX];
-    const size_t n = proto_encode(type, host_seq++, payload, len, wire);
-    assert_true(n > 0);
-    fake_hal_receive(wire, n);
-}
-
-static void send_command(uint8_t kind)
+/* @return the command's cmd_seq. */
+static uint32_t send_command(uint8_t kind)
 {
     struct proto_command c;
     memset(&c, 0, sizeof(c));
     c.kind = kind;
     uint8_t payload[PROTO_PAYLOAD_MAX];
     host_send(PROTO_COMMAND, payload, proto_pack_command(&c, payload));
+    return cmd_seq;
 }
 
 /* Run @p ticks control ticks, each followed by one main-loop pass. */
 static void run(int ticks)
 {
     for (int i = 0; i < ticks; i++) {
+        if (heartbeats && session_id != 0u && app->tick_count % 20u == 19u) {
+            host_send(PROTO_HEARTBEAT, NULL, 0);
+        }
         app_control_tick(app);
         app_poll(app);
     }
@@ -129,17 +178,91 @@ static void home_command_is_acked_after_the_tick_takes_it_and_drives_the_motors(
     assert_int_equal(last_ack(PROTO_COMMAND), PROTO_BAD_VALUE); /* size 0: out of range */
 }
 
-static void second_command_before_the_tick_is_refused_not_lost(void **state)
+/* The ACK the board sent for the frame of @p type sent with @p seq (result -1: none). */
+static int ack_for(uint8_t type, uint32_t seq, uint8_t *reason)
+{
+    struct proto_parser p;
+    proto_parser_init(&p);
+    int result = -1;
+    struct proto_frame f;
+    for (size_t i = 0; i < fake_hal.tx_len; i++) {
+        struct proto_ack a;
+        if (proto_parser_feed(&p, fake_hal.tx[i], &f) && f.type == PROTO_ACK &&
+            proto_unpack_ack(&f, &a) && a.type == type && a.cmd_seq == seq) {
+            assert_int_equal(result, -1); /* one ACK per frame */
+            result = a.result;
+            if (reason != NULL) {
+                *reason = a.reason;
+            }
+        }
+    }
+    return result;
+}
+
+static void the_newest_command_wins_and_the_one_it_replaced_is_superseded(void **state)
 {
     (void)state;
-    send_command(CTL_CMD_HOME);
-    send_command(CTL_CMD_IDLE);
+    const uint32_t home_seq = send_command(CTL_CMD_HOME);
+    const uint32_t hold_seq = send_command(CTL_CMD_HOLD);
     app_poll(app);
-    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_REFUSED);
-    assert_int_equal(app->rx_rejected, 1);
+    /* Both before any tick: HOME is replaced, answered at once. */
+    assert_int_equal(ack_for(PROTO_COMMAND, home_seq, NULL), PROTO_SUPERSEDED);
+    assert_int_equal(ack_for(PROTO_COMMAND, hold_seq, NULL), -1);
     run(1);
-    assert_int_equal(last_ack(PROTO_COMMAND), PROTO_OK);
+    assert_int_equal(ack_for(PROTO_COMMAND, hold_seq, NULL), PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOLD);
+    assert_int_equal(app->rx_rejected, 1); /* the superseded one */
+}
+
+static void home_then_stop_one_tick_later_stops_at_the_next_tick(void **state)
+{
+    (void)state;
+    /* Before: the STOP came while HOME's ACK was pending (the tick had taken
+     * HOME, the main loop had not answered yet) and was refused; the robot
+     * went on homing. */
+    const uint32_t home_seq = send_command(CTL_CMD_HOME);
+    app_poll(app);
+    app_control_tick(app); /* takes HOME; its ACK waits for the next main-loop pass */
     assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    const uint32_t stop_seq =
+        send_command(CTL_CMD_STOP); /* one tick later, parsed before HOME's ACK goes out */
+    app_poll(app);
+    app_control_tick(app); /* the next control tick takes the STOP */
+    /* A stop while homing (slow swivels) ends it at once: IDLE, drivers off. */
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    assert_false(fake_hal.drivers_enabled);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_COMMAND, home_seq, NULL), PROTO_OK);
+    assert_int_equal(ack_for(PROTO_COMMAND, stop_seq, NULL), PROTO_OK);
+    assert_int_equal(app->rx_rejected, 0);
+
+    /* STOP before any tick took HOME: HOME superseded, STOP carried out. */
+    send_command(CTL_CMD_IDLE);
+    run(2);
+    const uint32_t home2 = send_command(CTL_CMD_HOME);
+    const uint32_t stop2 = send_command(CTL_CMD_STOP);
+    app_poll(app);
+    run(1);
+    assert_int_equal(ack_for(PROTO_COMMAND, home2, NULL), PROTO_SUPERSEDED);
+    assert_int_equal(ack_for(PROTO_COMMAND, stop2, NULL), PROTO_OK);
+    assert_true(app->ctl.mode != CTL_MODE_HOMING);
+}
+
+static void a_stop_waiting_for_its_tick_gives_way_only_to_stop_or_idle(void **state)
+{
+    (void)state;
+    const uint32_t stop_seq = send_command(CTL_CMD_STOP);
+    const uint32_t home_seq = send_command(CTL_CMD_HOME);
+    app_poll(app);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_COMMAND, home_seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_STOP_PENDING);
+    const uint32_t idle_seq = send_command(CTL_CMD_IDLE);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_COMMAND, stop_seq, NULL), PROTO_OK); /* carried out by IDLE */
+    run(1);
+    assert_int_equal(ack_for(PROTO_COMMAND, idle_seq, NULL), PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
 }
 
 static void bad_frames_are_counted_and_change_nothing(void **state)
@@ -410,6 +533,7 @@ static void a_crashed_boot_is_reported_and_blocks_motion_until_cleared(void **st
                                               APP_STAGE_FRAME};
     fake_hal_reset();
     assert_true(app_init(app, 1000, 0, HAL_RESET_SOFTWARE, HAL_BOARD_CLOCK_HSI, &crash));
+    (void)open_session(0u); /* a new boot: a new session */
     tx_pos = 0;
     run(1);
     const struct proto_fault_report r = one_fault_report();
@@ -447,6 +571,7 @@ static void a_kept_watchdog_record_refuses_motion_after_a_pin_reset_until_cleare
     assert_true(app_init(app, 1000, 0, HAL_RESET_PIN, 0, &wd));
     assert_int_equal(app->faults, APP_FAULT_WATCHDOG | APP_FAULT_PREV_CRASH);
     assert_int_equal(fake_hal.crumbs.main_stage, APP_STAGE_INIT);
+    (void)open_session(0u); /* a new boot: a new session */
     tx_pos = 0;
     run(3);
     assert_int_equal(fake_hal.crumbs.tick_step, 2); /* the third tick's count before it */
@@ -629,6 +754,373 @@ static void a_command_is_applied_in_one_step_and_the_next_steps_take_none(void *
     assert_true((h.app_faults & APP_FAULT_ESTOP) != 0u);
 }
 
+/* ---- Sessions (docs/protocol.md) --------------------------------------- */
+
+/* A COMMAND of @p kind with the reference @p ref as given. */
+static void send_command_ref(uint8_t kind, uint32_t sid, uint32_t seq)
+{
+    struct proto_command c;
+    memset(&c, 0, sizeof(c));
+    c.kind = kind;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    uint8_t wire[PROTO_WIRE_MAX];
+    const struct proto_session_ref ref = {sid, seq};
+    const size_t n = proto_encode_session(PROTO_COMMAND, host_seq++, &ref, payload,
+                                          proto_pack_command(&c, payload), wire);
+    fake_hal_receive(wire, n);
+}
+
+static void frames_of_another_session_or_none_are_refused_and_counted(void **state)
+{
+    (void)state;
+    send_command_ref(CTL_CMD_HOME, session_id ^ 1u, cmd_seq + 1u); /* foreign */
+    app_poll(app);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_COMMAND, cmd_seq + 1u, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_FOREIGN);
+    assert_int_equal(app->rx_foreign, 1u);
+    run(2);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* A foreign frame is no sign of life: it does not move the session's counter. */
+    assert_int_equal(app->session_seq, cmd_seq);
+    /* A stale one (the seq of the last accepted) is refused and counted. */
+    const uint32_t hb = cmd_seq; /* the last heartbeat's */
+    send_command_ref(CTL_CMD_HOME, session_id, hb);
+    app_poll(app);
+    assert_int_equal(app->rx_stale, 1u);
+    /* No session at all: after a fresh boot. */
+    fake_hal_reset();
+    assert_true(app_init(app, 1000, 0, 0, 0, NULL));
+    const uint32_t seq = send_command(CTL_CMD_HOME);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_COMMAND, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_NO_SESSION);
+    run(2);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+}
+
+static void stop_and_idle_are_taken_whatever_their_session(void **state)
+{
+    (void)state;
+    const uint32_t home = send_command(CTL_CMD_HOME);
+    run(3);
+    assert_int_equal(ack_for(PROTO_COMMAND, home, NULL), PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    send_command_ref(CTL_CMD_STOP, 0xBADu, 0xBAD0u); /* foreign */
+    app_poll(app);
+    app_control_tick(app);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE); /* a stop while homing ends it */
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_COMMAND, 0xBAD0u, NULL), PROTO_OK);
+    assert_int_equal(app->rx_foreign, 1u); /* still counted */
+    /* Stale in the open session: taken too, and counted. */
+    (void)send_command(CTL_CMD_HOME);
+    run(3);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    send_command_ref(CTL_CMD_STOP, session_id, 1u); /* HOME's seq: stale */
+    run(1);
+    app_control_tick(app);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    assert_int_equal(app->rx_stale, 1u);
+    /* With no session open at all, too. */
+    fake_hal_reset();
+    assert_true(app_init(app, 1000, 0, 0, 0, NULL));
+    send_command_ref(CTL_CMD_IDLE, 0u, 0u);
+    run(2);
+    assert_int_equal(ack_for(PROTO_COMMAND, 0u, NULL), PROTO_OK);
+}
+
+static void command_timeout_is_20_to_1000_ms_and_each_open_gives_a_new_id(void **state)
+{
+    (void)state;
+    const uint32_t first = session_id;
+    const uint16_t good[] = {20, 100, 1000, 0};
+    const uint16_t want[] = {20, 100, 1000, PROTO_COMMAND_TIMEOUT_DEFAULT_MS};
+    uint32_t last = first;
+    for (size_t i = 0; i < 4; i++) {
+        const struct proto_session s = open_session(good[i]);
+        assert_int_equal(s.command_timeout_ms, want[i]);
+        assert_true(s.session_id != 0u && s.session_id != last && s.session_id != first);
+        last = s.session_id;
+        assert_float_equal(app->config.monitor.link_timeout_s, 0.001f * (float)want[i], 1e-6f);
+    }
+    const uint16_t bad[] = {19, 1001, 65535};
+    for (size_t i = 0; i < 3; i++) {
+        const size_t from = fake_hal.tx_len;
+        const struct proto_session s = open_session(bad[i]);
+        assert_int_equal(s.session_id, 0u); /* no SESSION answer */
+        (void)from;
+        assert_int_equal(last_ack(PROTO_OPEN_SESSION), PROTO_BAD_VALUE);
+        assert_int_equal(app->session_id, last); /* the open session stays */
+    }
+    /* A 20 ms session times out after 20 ms of silence, not 100. */
+    session_id = last;
+    (void)open_session(20u);
+    heartbeats = false;
+    run(19);
+    assert_int_equal(app->faults & APP_FAULT_CTL, 0u);
+    run(3);
+    assert_true((app->out.faults & MONITOR_FAULT_LINK) != 0u);
+}
+
+static void a_new_session_ends_the_old_one(void **state)
+{
+    (void)state;
+    const uint32_t old = session_id;
+    const uint32_t old_seq = cmd_seq;
+    (void)send_command(CTL_CMD_HOME);
+    run(3);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOMING);
+    (void)open_session(0u);
+    run(2);
+    /* The old session's motion ends (a stop while homing: IDLE at once). */
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* Its frames are foreign now. */
+    send_command_ref(CTL_CMD_HOME, old, old_seq + 10u);
+    run(2);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_COMMAND, old_seq + 10u, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_FOREIGN);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+}
+
+static void hil_start_only_in_idle_without_a_fault_and_hil_stop_ends_it(void **state)
+{
+    (void)state;
+    struct proto_hil_start st;
+    memset(&st, 0, sizeof(st));
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    /* Moving: refused. */
+    (void)send_command(CTL_CMD_HOME);
+    run(3);
+    uint32_t seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_HIL_START, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_NOT_IDLE);
+    assert_false(app->hil);
+    /* A latched fault (link loss): refused, and the fault stays. */
+    heartbeats = false;
+    run(150);
+    heartbeats = true;
+    assert_true((app->faults & APP_FAULT_CTL) != 0u);
+    run(1000); /* the fault's stop, hold and off */
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_START, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_FAULT_LATCHED);
+    assert_true((app->faults & APP_FAULT_CTL) != 0u);
+    /* Cleared at rest: taken. */
+    host_send(PROTO_CLEAR_FAULT, NULL, 0);
+    run(2);
+    assert_int_equal(app->faults, 0u);
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_START, seq, NULL), PROTO_OK);
+    assert_true(app->hil && fake_hal.tick_stopped);
+    /* A second HIL_START while it runs: refused. */
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_START, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_HIL_ACTIVE);
+    /* HIL_STOP: the periodic tick again, the controller in IDLE. */
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_STOP, NULL, 0);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_STOP, seq, NULL), PROTO_OK);
+    assert_false(app->hil);
+    assert_false(fake_hal.tick_stopped);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* The power stage back to the controller, the tick's watchdog again. */
+    assert_false(fake_hal.hil_hold);
+    assert_int_equal(fake_hal.watchdog_timeout_us, APP_WATCHDOG_PERIODS * 1000u); /* 1 kHz */
+    send_sample(1, 0);
+    app_poll(app);
+    assert_int_equal(last_ack(PROTO_HIL_SAMPLE), PROTO_REFUSED); /* no HIL any more */
+    seq = cmd_seq + 1u;
+    host_send(PROTO_HIL_STOP, NULL, 0);
+    app_poll(app);
+    assert_int_equal(ack_for(PROTO_HIL_STOP, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_NOT_HIL);
+}
+
+static void the_hil_restart_keeps_a_fault_latched_since_hil_start(void **state)
+{
+    (void)state;
+    /* Before: ctl_init() at the first sample wiped a latched link-loss fault,
+     * and motion was taken after it. */
+    struct proto_hil_start st;
+    memset(&st, 0, sizeof(st));
+    st.phi_known = 1;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    host_send(PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    app_poll(app);
+    assert_true(app->hil);
+    /* A fault latches between HIL_START and the first sample (the controller's). */
+    app->ctl.faults |= MONITOR_FAULT_LINK;
+    send_sample(0, 0);
+    app_poll(app);
+    assert_true((app->ctl.faults & MONITOR_FAULT_LINK) != 0u);
+    assert_true((app->faults & APP_FAULT_CTL) != 0u);
+    const uint32_t seq = send_command(CTL_CMD_HOLD);
+    send_sample(1, 0);
+    app_poll(app);
+    send_sample(2, 0);
+    app_poll(app);
+    uint8_t reason = 0;
+    assert_int_equal(ack_for(PROTO_COMMAND, seq, &reason), PROTO_REFUSED);
+    assert_int_equal(reason, PROTO_REASON_FAULT_LATCHED);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* HIL_STOP keeps it too. */
+    host_send(PROTO_HIL_STOP, NULL, 0);
+    app_poll(app);
+    assert_true((app->ctl.faults & MONITOR_FAULT_LINK) != 0u);
+}
+
+/* ---- In closed loop with the plant (app_plant.h) ------------------------ */
+
+static struct app_plant plant_h;
+
+/* Homed (the controller told the steering angles), a session open, at rest. */
+static int setup_plant(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    assert_int_equal(app_plant_init(h, 1000, NULL, true), 0);
+    app = h->app;
+    assert_true(app_plant_open_session(h, 0u) != 0u);
+    return 0;
+}
+
+static double distance_from(const struct app_plant *h, const double xy0[2])
+{
+    double xy[2];
+    app_plant_position(h, xy);
+    return hypot(xy[0] - xy0[0], xy[1] - xy0[1]);
+}
+
+static void closed_loop_velocity_moves_the_robot_and_stop_brings_it_to_rest(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    double xy0[2];
+    app_plant_position(h, xy0);
+    const float v[3] = {0.0f, 0.3f, 0.0f};
+    const uint32_t seq = app_plant_command(h, CTL_CMD_VELOCITY, v);
+    assert_int_equal(app_plant_run(h, 1000), 0);
+    struct proto_ack a;
+    assert_true(app_plant_ack(h, PROTO_COMMAND, seq, &a));
+    assert_int_equal(a.result, PROTO_OK);
+    double speed, rate;
+    app_plant_speed(h, &speed, &rate);
+    assert_true(fabs(speed - 0.3) < 0.02);
+    assert_true(distance_from(h, xy0) > 0.2);
+    (void)app_plant_command(h, CTL_CMD_STOP, NULL);
+    assert_int_equal(app_plant_run(h, 1500), 0);
+    app_plant_speed(h, &speed, &rate);
+    assert_true(speed < 0.005 && rate < 0.02);
+    assert_int_equal(app->faults, 0u);
+}
+
+static void a_velocity_setpoint_expires_after_the_command_timeout_in_a_controlled_stop(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    const float v[3] = {0.0f, 0.3f, 0.0f};
+    (void)app_plant_command(h, CTL_CMD_VELOCITY, v);
+    assert_int_equal(app_plant_run(h, 1000), 0); /* with heartbeats every 20 ms */
+    assert_int_equal(app->ctl.mode, CTL_MODE_VELOCITY);
+    assert_int_equal(app->faults, 0u);
+    /* The host falls silent: from the last frame, 100 ms to the fault. */
+    h->heartbeat_ticks = 0u;
+    const uint32_t last = h->ticks;
+    while (app->ctl.mode == CTL_MODE_VELOCITY && h->ticks - last < 1000u) {
+        assert_int_equal(app_plant_tick(h), 0);
+    }
+    const uint32_t detect_ms = h->ticks - last;
+    assert_true(detect_ms >= 95u && detect_ms <= 110u);
+    assert_true((app->out.faults & MONITOR_FAULT_LINK) != 0u);
+    assert_int_equal(app->ctl.mode, CTL_MODE_STOPPING); /* a controlled stop, not a cut */
+    double speed, rate;
+    app_plant_speed(h, &speed, &rate);
+    assert_true(speed > 0.25); /* still moving as the stop begins */
+    while (speed > 0.005 && h->ticks - last < 3000u) {
+        assert_int_equal(app_plant_tick(h), 0);
+        app_plant_speed(h, &speed, &rate);
+    }
+    assert_true(speed <= 0.005);
+}
+
+static void a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays(void **state)
+{
+    (void)state;
+    /* Before: the byte-identical VELOCITY frame re-sent 5 s after a STOP
+     * restarted motion, 0.68 m in 2.5 s. */
+    struct app_plant *h = &plant_h;
+    const float v[3] = {0.0f, 0.3f, 0.0f};
+    const uint32_t seq = app_plant_command(h, CTL_CMD_VELOCITY, v);
+    uint8_t replay[PROTO_WIRE_MAX];
+    const size_t n = h->last_wire_n;
+    memcpy(replay, h->last_wire, n);
+    assert_int_equal(app_plant_run(h, 1000), 0);
+    (void)app_plant_command(h, CTL_CMD_STOP, NULL);
+    assert_int_equal(app_plant_run(h, 5000), 0);
+    double xy0[2];
+    app_plant_position(h, xy0);
+    app_plant_send_raw(h, replay, n);
+    assert_int_equal(app_plant_run(h, 2500), 0);
+    struct proto_ack a;
+    assert_true(app_plant_ack(h, PROTO_COMMAND, seq, &a)); /* the newest with that seq */
+    assert_int_equal(a.result, PROTO_REFUSED);
+    assert_int_equal(a.reason, PROTO_REASON_STALE);
+    assert_true(distance_from(h, xy0) < 0.001);
+    assert_int_equal(app->rx_stale, 1u);
+    assert_true(h->status_n > 0u);
+    assert_int_equal(h->status.rx_stale, 1u); /* and STATUS reports it */
+}
+
+/* Found by fuzz_session: an e-stop pulse at 0.3 m/s cuts the motors and the
+ * robot rolls on; a CLEAR_FAULT 20 ms later was taken at 84 mm/s and re-armed
+ * a moving robot. Now it is refused NOT_AT_REST until the estimate is still. */
+static void a_clear_fault_is_refused_while_the_robot_still_rolls(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    const float v[3] = {0.0f, 0.3f, 0.0f};
+    (void)app_plant_command(h, CTL_CMD_VELOCITY, v);
+    assert_int_equal(app_plant_run(h, 500), 0);
+    fake_hal.estop_latched = true; /* a pulse between two ticks */
+    assert_int_equal(app_plant_run(h, 20), 0);
+    assert_true((app->faults & APP_FAULT_ESTOP) != 0u);
+    double speed, rate;
+    app_plant_speed(h, &speed, &rate);
+    assert_true(speed > 0.02); /* the motors are off, the robot rolls */
+    uint32_t seq = app_plant_send(h, PROTO_CLEAR_FAULT, NULL, 0);
+    assert_int_equal(app_plant_run(h, 3), 0);
+    struct proto_ack a;
+    assert_true(app_plant_ack(h, PROTO_CLEAR_FAULT, seq, &a));
+    assert_int_equal(a.result, PROTO_REFUSED);
+    assert_int_equal(a.reason, PROTO_REASON_NOT_AT_REST);
+    assert_true((app->faults & APP_FAULT_ESTOP) != 0u);
+    assert_true(fake_hal.estop_latched); /* the latch stays too */
+    /* At rest, the same clear is taken. */
+    while (speed > 0.001 && h->ticks < 5000u) {
+        assert_int_equal(app_plant_tick(h), 0);
+        app_plant_speed(h, &speed, &rate);
+    }
+    assert_int_equal(app_plant_run(h, 50), 0);
+    seq = app_plant_send(h, PROTO_CLEAR_FAULT, NULL, 0);
+    assert_int_equal(app_plant_run(h, 3), 0);
+    assert_true(app_plant_ack(h, PROTO_CLEAR_FAULT, seq, &a));
+    assert_int_equal(a.result, PROTO_OK);
+    assert_int_equal(app->faults, 0u);
+}
+
 /* HIL mode never powers the motors: the steps compute duties and the board
  * reports them, but the power stage is held off; the watchdog waits longer. */
 static void a_hil_session_holds_the_power_stage_off_whatever_the_steps_compute(void **state)
@@ -663,7 +1155,10 @@ int main(void)
                                setup),
         cmocka_unit_test_setup(home_command_is_acked_after_the_tick_takes_it_and_drives_the_motors,
                                setup),
-        cmocka_unit_test_setup(second_command_before_the_tick_is_refused_not_lost, setup),
+        cmocka_unit_test_setup(the_newest_command_wins_and_the_one_it_replaced_is_superseded,
+                               setup),
+        cmocka_unit_test_setup(home_then_stop_one_tick_later_stops_at_the_next_tick, setup),
+        cmocka_unit_test_setup(a_stop_waiting_for_its_tick_gives_way_only_to_stop_or_idle, setup),
         cmocka_unit_test_setup(bad_frames_are_counted_and_change_nothing, setup),
         cmocka_unit_test_setup(gains_out_of_range_are_rejected_and_valid_ones_applied, setup),
         cmocka_unit_test_setup(telemetry_rate_is_configurable_within_limits, setup),
@@ -680,6 +1175,21 @@ int main(void)
         cmocka_unit_test_setup(each_hil_sample_runs_exactly_one_step_and_gets_its_output, setup),
         cmocka_unit_test_setup(a_command_is_applied_in_one_step_and_the_next_steps_take_none,
                                setup),
+        cmocka_unit_test_setup(frames_of_another_session_or_none_are_refused_and_counted, setup),
+        cmocka_unit_test_setup(stop_and_idle_are_taken_whatever_their_session, setup),
+        cmocka_unit_test_setup(command_timeout_is_20_to_1000_ms_and_each_open_gives_a_new_id,
+                               setup),
+        cmocka_unit_test_setup(a_new_session_ends_the_old_one, setup),
+        cmocka_unit_test_setup(hil_start_only_in_idle_without_a_fault_and_hil_stop_ends_it, setup),
+        cmocka_unit_test_setup(the_hil_restart_keeps_a_fault_latched_since_hil_start, setup),
+        cmocka_unit_test_setup(closed_loop_velocity_moves_the_robot_and_stop_brings_it_to_rest,
+                               setup_plant),
+        cmocka_unit_test_setup(
+            a_velocity_setpoint_expires_after_the_command_timeout_in_a_controlled_stop,
+            setup_plant),
+        cmocka_unit_test_setup(a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays,
+                               setup_plant),
+        cmocka_unit_test_setup(a_clear_fault_is_refused_while_the_robot_still_rolls, setup_plant),
         cmocka_unit_test_setup(a_hil_session_holds_the_power_stage_off_whatever_the_steps_compute,
                                setup),
     };
