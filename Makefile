@@ -167,6 +167,7 @@ $(TESTDIR)/test_impulse:      $(call test_obj,$(UT_IMPULSE) $(UT_BRIDGE) $(UT_UT
 $(TESTDIR)/test_precision:    $(call test_obj,$(UT_IMPULSE) $(UT_DIST) $(UT_BRIDGE) $(UT_UTIL))
 $(TESTDIR)/test_control:      $(call test_obj,$(UT_CTL) $(UT_RNG))
 $(TESTDIR)/test_monitor:      $(call test_obj,$(UT_CTL))
+$(TESTDIR)/test_ctl_check:    $(call test_obj,$(UT_CTL))
 $(TESTDIR)/test_app:          $(call test_obj,$(UT_APP) tests-host/app_plant.c $(UT_BRIDGE))
 $(TESTDIR)/test_protocol:     $(call test_obj,hal/protocol.c $(UT_RNG))
 $(TESTDIR)/test_oracle:       $(call test_obj,$(UT_ORACLE))

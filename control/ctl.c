@@ -77,6 +77,7 @@ void ctl_init(struct ctl *ctl, const struct ctl_config *config,
     ctl->homing_time_carry = 0.0f;
     ctl->faults = 0u;
     monitor_init(&ctl->monitor, &ctl->est);
+    monitor_rest_init(&ctl->monitor);
     ctl->fault_hold_timer_s = 0.0f;
     ctl->limit_scale = 1.0f;
     for (unsigned k = 0; k < ACTUATOR_NPOWERED; k++) {
@@ -648,6 +649,9 @@ void ctl_step(struct ctl *ctl, const struct ctl_inputs *inputs, float dt_s,
 
     const bool all_homed = homed(ctl);
     uint32_t status = all_homed ? CTL_STATUS_HOMED : 0u;
+    if (monitor_rest(&ctl->monitor, &ctl->est, inputs->flags, dt_s)) {
+        status |= CTL_STATUS_AT_REST;
+    }
     /* The joint torques are kept for the telemetry (ctl_telemetry()). */
     float *tau = ctl->torque_nm;
     float scale = 1.0f;

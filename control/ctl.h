@@ -107,6 +107,7 @@ struct ctl_outputs {
 
 #define CTL_STATUS_HOMED     (1u << 0) /**< all three steering angles are absolute */
 #define CTL_STATUS_SATURATED (1u << 1) /**< the command was scaled to a limit this step */
+#define CTL_STATUS_AT_REST   (1u << 2) /**< at rest (monitor_rest()): motion may start */
 
 /*
  * Faults latch until a CLEAR_FAULT command given in IDLE; while one is set,

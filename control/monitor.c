@@ -331,3 +331,31 @@ void monitor_link_open(struct monitor *m, struct monitor_config *config, float t
     }
     m->link_count = 1u; /* armed, no period of silence */
 }
+
+void monitor_rest_init(struct monitor *m)
+{
+    m->rest_s = MONITOR_REST_TIME_S;
+    m->at_rest = true;
+}
+
+bool monitor_rest(struct monitor *m, const struct estimator *est, uint8_t flags, float dt_s)
+{
+    if (m->slot == MONITOR_SLOT_REST) {
+        const float *nu = est->nu;
+        const float *rate = est->joint_rate_rad_s;
+        const float v2 = nu[0] * nu[0] + nu[1] * nu[1];
+        /* Written so that a NaN fails each comparison: not still. */
+        const bool still = v2 < MONITOR_REST_SPEED_M_S * MONITOR_REST_SPEED_M_S &&
+                           fmath_absf(nu[2]) < MONITOR_REST_RATE_RAD_S &&
+                           fmath_absf(rate[ACTUATOR_STEER1]) < MONITOR_REST_STEER_RAD_S &&
+                           fmath_absf(rate[ACTUATOR_STEER2]) < MONITOR_REST_STEER_RAD_S &&
+                           fmath_absf(rate[ACTUATOR_STEER3]) < MONITOR_REST_STEER_RAD_S;
+        /* A round is MONITOR_ROUND_STEPS periods; half a period's slack for float sums. */
+        const float round_s = dt_s * (float)MONITOR_ROUND_STEPS;
+        float t = still ? m->rest_s + round_s : 0.0f;
+        t = t < MONITOR_REST_TIME_S ? t : MONITOR_REST_TIME_S;
+        m->rest_s = t;
+        m->at_rest = t >= MONITOR_REST_TIME_S - 0.5f * dt_s;
+    }
+    return m->at_rest && (flags & MONITOR_INPUT_ESTOP) == 0u;
+}

@@ -138,6 +138,9 @@ struct monitor {
      */
     uint8_t watch_chain;
     struct monitor_index index[3];
+    /* The rest check (monitor_rest()): its own fields, at the end. */
+    float rest_s; /**< time at rest so far, a round at a time (saturates at the limit) */
+    bool at_rest; /**< rest_s has reached MONITOR_REST_TIME_S */
 };
 
 /** Defaults from the actuators (docs/safety.md gives each value and why). Context: init. */
@@ -199,5 +202,31 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
  * Context: main, with the control step held off.
  */
 void monitor_link_open(struct monitor *m, struct monitor_config *config, float timeout_s);
+
+/*
+ * Rest (docs/safety.md): the estimated body speed below 5 mm/s and 0.02 rad/s
+ * and every steering rate below 0.05 rad/s, for 200 ms, with the e-stop
+ * released. Motion commands and CLEAR_FAULT are taken only at rest.
+ */
+#define MONITOR_REST_SPEED_M_S   0.005f
+#define MONITOR_REST_RATE_RAD_S  0.02f
+#define MONITOR_REST_STEER_RAD_S 0.05f
+#define MONITOR_REST_TIME_S      0.2f
+#define MONITOR_SLOT_REST        2u /**< the round's slot of the rest check */
+
+/**
+ * Start the rest check at rest, as ctl_init() declares the robot (the
+ * estimator starts from rest): the first round that sees motion ends it.
+ * Context: init.
+ */
+void monitor_rest_init(struct monitor *m);
+
+/**
+ * The rest check of this step: the estimator's velocities once a round (slot
+ * MONITOR_SLOT_REST of this step's monitor_estimate()), the e-stop input
+ * (@p flags, MONITOR_INPUT_ESTOP) every step. A NaN is not rest.
+ * @return true at rest. Context: the control step.
+ */
+bool monitor_rest(struct monitor *m, const struct estimator *est, uint8_t flags, float dt_s);
 
 #endif /* OMNICASTER_MONITOR_H */

@@ -16,6 +16,7 @@
 #include "app.h"
 
 #include "app_config.h"
+#include "ctl_check.h"
 
 static struct app app_storage;
 
@@ -164,12 +165,21 @@ void app_control_tick(struct app *app)
         const uint8_t kind = app->mailbox.kind;
         /* Motion waits for a clear; a clear waits for rest and a released e-stop. */
         uint8_t reason = PROTO_REASON_NONE;
+        /* Motion and clearing only at rest (the last step's monitor_rest());
+         * a velocity setpoint also while the mode is VELOCITY already: a
+         * host's stream of setpoints updates the jerk-limited reference. */
+        const bool rest = app->ctl.monitor.at_rest;
         if ((faults & APP_FAULTS_NO_MOTION) != 0u && motion_kind(kind)) {
             reason = PROTO_REASON_FAULT_LATCHED;
+        } else if (motion_kind(kind) && !rest &&
+                   !(kind == CTL_CMD_VELOCITY && app->ctl.mode == CTL_MODE_VELOCITY)) {
+            reason = PROTO_REASON_NOT_AT_REST;
         } else if (kind == CTL_CMD_CLEAR_FAULT) {
             if (app->ctl.mode != CTL_MODE_IDLE) {
                 reason = PROTO_REASON_NOT_IDLE;
-            } else if (!hal_estop_release()) {
+            } else if (!rest) {
+                reason = PROTO_REASON_NOT_AT_REST;
+            } else if (!hal_estop_release()) { /* last: it releases the latch */
                 reason = PROTO_REASON_ESTOP;
             }
         }
@@ -288,7 +298,7 @@ static void send_info(struct app *app)
 
 static bool gain_ok(float g, float max)
 {
-    return g == g && g >= 0.0f && g <= max; /* g == g: not NaN */
+    return g == g && g > 0.0f && g <= max; /* g == g: not NaN */
 }
 
 static bool stop_kind(uint8_t kind)
@@ -371,7 +381,7 @@ static bool hil_start_ok(const struct proto_hil_start *st)
 
 /*
  * Why HIL_START is refused now, or PROTO_REASON_NONE: only in IDLE with no
- * command waiting, and with no latched fault (a restart clears none).
+ * command waiting, at rest, and with no latched fault (a restart clears none).
  */
 static uint8_t hil_start_refusal(const struct app *app)
 {
@@ -380,6 +390,9 @@ static uint8_t hil_start_refusal(const struct app *app)
     }
     if (app->ctl.mode != CTL_MODE_IDLE || app->ack_pending) {
         return PROTO_REASON_NOT_IDLE;
+    }
+    if (!app->ctl.monitor.at_rest) {
+        return PROTO_REASON_NOT_AT_REST; /* IDLE, but coasting */
     }
     if ((app->faults & APP_FAULTS_NO_MOTION) != 0u || app->ctl.faults != 0u) {
         return PROTO_REASON_FAULT_LATCHED;
@@ -596,6 +609,18 @@ __attribute__((noinline)) static void handle_frame(struct app *app, struct proto
             send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_BAD_FIELD);
             return;
         }
+        if (m.kind == CTL_CMD_VELOCITY) {
+            /* As a vector, through the kinematics, against every motor's limit:
+             * here, not in the tick (its budget). */
+            const enum ctl_check check =
+                ctl_velocity_check(&app->config, m.velocity, NULL, NULL, NULL);
+            if (check != CTL_CHECK_OK) {
+                send_ack(app, PROTO_BAD_VALUE,
+                         check == CTL_CHECK_OVER_SPEED ? PROTO_REASON_OVER_SPEED
+                                                       : PROTO_REASON_BAD_FIELD);
+                return;
+            }
+        }
         cmd.kind = m.kind;
         cmd.trajectory = m.trajectory;
         cmd.semi_x_m = m.semi_x_m;
@@ -619,12 +644,28 @@ __attribute__((noinline)) static void handle_frame(struct app *app, struct proto
             send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
+        if (app->ctl.mode != CTL_MODE_IDLE) {
+            send_ack(app, PROTO_REFUSED, PROTO_REASON_NOT_IDLE); /* never mid-path */
+            return;
+        }
         for (int a = 0; a < 3; a++) {
             if (!gain_ok(g.kp_1_s2[a], APP_GAIN_KP_MAX_1_S2) ||
                 !gain_ok(g.kv_1_s[a], APP_GAIN_KV_MAX_1_S)) {
                 send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_GAIN_RANGE);
                 return;
             }
+        }
+        /* The loop they make: positive, damped, and slow beside the rate. */
+        static const uint8_t gain_reason[] = {
+            [CTL_CHECK_GAIN_RANGE] = PROTO_REASON_GAIN_RANGE,
+            [CTL_CHECK_UNDERDAMPED] = PROTO_REASON_UNDERDAMPED,
+            [CTL_CHECK_TOO_FAST] = PROTO_REASON_GAIN_TOO_FAST,
+        };
+        const enum ctl_check check =
+            ctl_gains_check(g.kp_1_s2, g.kv_1_s, (float)app->rate_hz, NULL);
+        if (check != CTL_CHECK_OK) {
+            send_ack(app, PROTO_BAD_VALUE, gain_reason[check]);
+            return;
         }
         const uint32_t saved = hal_lock_tick();
         __builtin_memcpy(app->config.gains.kp_1_s2, g.kp_1_s2, sizeof(g.kp_1_s2));

@@ -952,11 +952,178 @@ static void a_velocity_setpoint_expires_after_the_command_timeout_in_a_controlle
     double speed, rate;
     app_plant_speed(h, &speed, &rate);
     assert_true(speed > 0.25); /* still moving as the stop begins */
+    const double speed_at_fault = speed;
     while (speed > 0.005 && h->ticks - last < 3000u) {
         assert_int_equal(app_plant_tick(h), 0);
         app_plant_speed(h, &speed, &rate);
     }
     assert_true(speed <= 0.005);
+    print_message("expiry: link fault %u ms after the last frame at %.3f m/s, below 5 mm/s "
+                  "%u ms after it\n",
+                  (unsigned)detect_ms, speed_at_fault, (unsigned)(h->ticks - last));
+}
+
+/* Run until the plant is still (speed below the rest limits), at most @p max ticks. */
+static void run_until_still(struct app_plant *h, uint32_t max)
+{
+    double speed = 1.0, rate = 1.0;
+    for (uint32_t i = 0; i < max && (speed >= 0.004 || rate >= 0.015); i++) {
+        assert_int_equal(app_plant_tick(h), 0);
+        app_plant_speed(h, &speed, &rate);
+    }
+    assert_true(speed < 0.004 && rate < 0.015);
+}
+
+static uint8_t ack_reason(const struct app_plant *h, uint8_t type, uint32_t seq, int *result)
+{
+    struct proto_ack a;
+    assert_true(app_plant_ack(h, type, seq, &a));
+    *result = a.result;
+    return a.reason;
+}
+
+static void clear_fault_and_hold_while_moving_wait_for_200_ms_of_rest(void **state)
+{
+    (void)state;
+    /* Before: CLEAR_FAULT was taken at 0.69 m/s and HOLD at 0.45 m/s. */
+    struct app_plant *h = &plant_h;
+    const float v[3] = {0.0f, 0.7f, 0.0f};
+    (void)app_plant_command(h, CTL_CMD_VELOCITY, v);
+    assert_int_equal(app_plant_run(h, 1500), 0);
+    double speed, rate;
+    app_plant_speed(h, &speed, &rate);
+    assert_true(fabs(speed - 0.7) < 0.02);
+    /* A late tick: motors off at once, the fault latched; the robot coasts. */
+    fake_hal.overrun = true;
+    assert_int_equal(app_plant_tick(h), 0);
+    fake_hal.overrun = false;
+    assert_true((app->faults & APP_FAULT_OVERRUN) != 0u);
+    app_plant_speed(h, &speed, &rate);
+    assert_true(speed > 0.65);
+    print_message("CLEAR_FAULT sent at %.3f m/s\n", speed);
+    uint32_t seq = app_plant_send(h, PROTO_CLEAR_FAULT, NULL, 0);
+    assert_int_equal(app_plant_run(h, 2), 0);
+    int result = -1;
+    assert_int_equal(ack_reason(h, PROTO_CLEAR_FAULT, seq, &result), PROTO_REASON_NOT_AT_REST);
+    assert_int_equal(result, PROTO_REFUSED);
+    assert_true((app->faults & APP_FAULT_OVERRUN) != 0u);
+    /* Still, but not for 200 ms yet: refused; after it: taken. */
+    run_until_still(h, 1000);
+    assert_int_equal(app_plant_run(h, 100), 0);
+    seq = app_plant_send(h, PROTO_CLEAR_FAULT, NULL, 0);
+    assert_int_equal(app_plant_run(h, 2), 0);
+    assert_int_equal(ack_reason(h, PROTO_CLEAR_FAULT, seq, &result), PROTO_REASON_NOT_AT_REST);
+    assert_int_equal(app_plant_run(h, 150), 0);
+    seq = app_plant_send(h, PROTO_CLEAR_FAULT, NULL, 0);
+    assert_int_equal(app_plant_run(h, 2), 0);
+    (void)ack_reason(h, PROTO_CLEAR_FAULT, seq, &result);
+    assert_int_equal(result, PROTO_OK);
+    assert_int_equal(app->faults, 0u);
+
+    /* IDLE at speed (never refused), then HOLD while it coasts. */
+    (void)app_plant_command(h, CTL_CMD_VELOCITY, v);
+    assert_int_equal(app_plant_run(h, 1500), 0);
+    (void)app_plant_command(h, CTL_CMD_IDLE, NULL);
+    speed = 1.0;
+    while (speed > 0.45) {
+        assert_int_equal(app_plant_tick(h), 0);
+        app_plant_speed(h, &speed, &rate);
+    }
+    assert_true(speed > 0.3);
+    print_message("HOLD sent at %.3f m/s\n", speed);
+    seq = app_plant_command(h, CTL_CMD_HOLD, NULL);
+    assert_int_equal(app_plant_run(h, 2), 0);
+    assert_int_equal(ack_reason(h, PROTO_COMMAND, seq, &result), PROTO_REASON_NOT_AT_REST);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    /* HIL_START too, in IDLE but coasting. */
+    struct proto_hil_start st;
+    memset(&st, 0, sizeof(st));
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    seq = app_plant_send(h, PROTO_HIL_START, payload, proto_pack_hil_start(&st, payload));
+    assert_int_equal(app_plant_run(h, 1), 0);
+    assert_int_equal(ack_reason(h, PROTO_HIL_START, seq, &result), PROTO_REASON_NOT_AT_REST);
+    assert_false(app->hil);
+    run_until_still(h, 1000);
+    assert_int_equal(app_plant_run(h, 250), 0);
+    seq = app_plant_command(h, CTL_CMD_HOLD, NULL);
+    assert_int_equal(app_plant_run(h, 2), 0);
+    (void)ack_reason(h, PROTO_COMMAND, seq, &result);
+    assert_int_equal(result, PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_HOLD);
+}
+
+static void a_velocity_stream_updates_the_setpoint_while_moving(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    const float v1[3] = {0.0f, 0.3f, 0.0f};
+    const float v2[3] = {0.0f, 0.5f, 0.0f};
+    (void)app_plant_command(h, CTL_CMD_VELOCITY, v1);
+    assert_int_equal(app_plant_run(h, 800), 0);
+    const uint32_t seq = app_plant_command(h, CTL_CMD_VELOCITY, v2); /* not at rest: VELOCITY */
+    assert_int_equal(app_plant_run(h, 800), 0);
+    int result = -1;
+    (void)ack_reason(h, PROTO_COMMAND, seq, &result);
+    assert_int_equal(result, PROTO_OK);
+    double speed, rate;
+    app_plant_speed(h, &speed, &rate);
+    assert_true(fabs(speed - 0.5) < 0.02);
+    /* A HOME meanwhile is refused: not at rest. */
+    const uint32_t home = app_plant_command(h, CTL_CMD_HOME, NULL);
+    assert_int_equal(app_plant_run(h, 2), 0);
+    assert_int_equal(ack_reason(h, PROTO_COMMAND, home, &result), PROTO_REASON_NOT_AT_REST);
+}
+
+static void velocities_are_checked_as_vectors_and_gains_only_in_idle_and_damped(void **state)
+{
+    (void)state;
+    struct app_plant *h = &plant_h;
+    /* Before: (1, 1, 2) was taken, each axis within its limit, and saturated. */
+    const float fast[3] = {1.0f, 1.0f, 2.0f};
+    uint32_t seq = app_plant_command(h, CTL_CMD_VELOCITY, fast);
+    assert_int_equal(app_plant_run(h, 2), 0);
+    int result = -1;
+    assert_int_equal(ack_reason(h, PROTO_COMMAND, seq, &result), PROTO_REASON_OVER_SPEED);
+    assert_int_equal(result, PROTO_BAD_VALUE);
+    assert_int_equal(app->ctl.mode, CTL_MODE_IDLE);
+    const float ok[3] = {0.5f, 0.0f, 0.0f};
+    seq = app_plant_command(h, CTL_CMD_VELOCITY, ok);
+    assert_int_equal(app_plant_run(h, 2), 0);
+    (void)ack_reason(h, PROTO_COMMAND, seq, &result);
+    assert_int_equal(result, PROTO_OK);
+    assert_int_equal(app->ctl.mode, CTL_MODE_VELOCITY);
+    /* Gains mid-motion: refused, whatever they are. Before: kp = 400, kv = 0
+     * was taken mid-path and oscillated at 53 mm. */
+    const struct ctl_gains before = app->config.gains;
+    uint8_t payload[PROTO_PAYLOAD_MAX];
+    const struct proto_gains good = {{100, 100, 100}, {20, 20, 20}};
+    seq = app_plant_send(h, PROTO_SET_GAINS, payload, proto_pack_gains(&good, payload));
+    assert_int_equal(app_plant_run(h, 1), 0);
+    assert_int_equal(ack_reason(h, PROTO_SET_GAINS, seq, &result), PROTO_REASON_NOT_IDLE);
+    assert_int_equal(result, PROTO_REFUSED);
+    (void)app_plant_command(h, CTL_CMD_IDLE, NULL);
+    assert_int_equal(app_plant_run(h, 300), 0);
+    /* In IDLE: the loop they make decides. */
+    const struct proto_gains bad[] = {
+        {{400, 400, 400}, {0, 0, 0}},    /* no damping */
+        {{0, 0, 0}, {0, 0, 0}},          /* no loop */
+        {{400, 100, 100}, {10, 20, 20}}, /* zeta 0.25 */
+    };
+    const uint8_t why[] = {PROTO_REASON_GAIN_RANGE, PROTO_REASON_GAIN_RANGE,
+                           PROTO_REASON_UNDERDAMPED};
+    for (size_t i = 0; i < 3; i++) {
+        seq = app_plant_send(h, PROTO_SET_GAINS, payload, proto_pack_gains(&bad[i], payload));
+        assert_int_equal(app_plant_run(h, 1), 0);
+        assert_int_equal(ack_reason(h, PROTO_SET_GAINS, seq, &result), why[i]);
+        assert_int_equal(result, PROTO_BAD_VALUE);
+    }
+    assert_memory_equal(&before, &app->config.gains, sizeof(before));
+    const struct proto_gains stiff = {{400, 400, 400}, {40, 40, 40}}; /* zeta 1, 20 rad/s */
+    seq = app_plant_send(h, PROTO_SET_GAINS, payload, proto_pack_gains(&stiff, payload));
+    assert_int_equal(app_plant_run(h, 1), 0);
+    (void)ack_reason(h, PROTO_SET_GAINS, seq, &result);
+    assert_int_equal(result, PROTO_OK);
+    assert_float_equal(app->config.gains.kv_1_s[0], 40.0f, 0.0f);
 }
 
 static void a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays(void **state)
@@ -982,6 +1149,8 @@ static void a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays(vo
     assert_int_equal(a.result, PROTO_REFUSED);
     assert_int_equal(a.reason, PROTO_REASON_STALE);
     assert_true(distance_from(h, xy0) < 0.001);
+    print_message("replay: %.3f mm in the 2.5 s after the stale frame\n",
+                  1e3 * distance_from(h, xy0));
     assert_int_equal(app->rx_stale, 1u);
     assert_true(h->status_n > 0u);
     assert_int_equal(h->status.rx_stale, 1u); /* and STATUS reports it */
@@ -1024,6 +1193,11 @@ int main(void)
         cmocka_unit_test_setup(
             a_velocity_setpoint_expires_after_the_command_timeout_in_a_controlled_stop,
             setup_plant),
+        cmocka_unit_test_setup(clear_fault_and_hold_while_moving_wait_for_200_ms_of_rest,
+                               setup_plant),
+        cmocka_unit_test_setup(a_velocity_stream_updates_the_setpoint_while_moving, setup_plant),
+        cmocka_unit_test_setup(velocities_are_checked_as_vectors_and_gains_only_in_idle_and_damped,
+                               setup_plant),
         cmocka_unit_test_setup(a_velocity_frame_replayed_after_stop_is_stale_and_the_robot_stays,
                                setup_plant),
     };

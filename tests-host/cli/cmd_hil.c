@@ -259,13 +259,25 @@ int cmd_hil(int argc, char **argv)
     }
     const double emu_mean = emu.insns_n > 0u ? emu.insns_sum / (double)emu.insns_n : 0.0;
     const uint32_t emu_max = emu.insns_max;
+    const uint32_t refused = link.acks_refused;
     hil_link_close(&link);
-    if (fclose(log) != 0) {
+    if (status == CLI_OK && refused > 0u) {
+        /* Each refusal is on a line of its own above ("refused: ..."). */
+        cli_error("hil: the board refused %u frame(s)", (unsigned)refused);
+        status = CLI_BAD_INPUT;
+    }
+    /* A write error shows at the latest when the buffers go out. */
+    const bool log_failed = ferror(log) != 0;
+    if ((fclose(log) != 0 || log_failed) && status == CLI_OK) {
         cli_error("hil: %s: write failed", out_path);
         status = CLI_BAD_INPUT;
     }
     if (csv != NULL) {
-        fclose(csv);
+        const bool csv_failed = ferror(csv) != 0;
+        if ((fclose(csv) != 0 || csv_failed) && status == CLI_OK) {
+            cli_error("hil: %s: write failed", csv_path);
+            status = CLI_BAD_INPUT;
+        }
     }
     if (status != CLI_OK) {
         return status;

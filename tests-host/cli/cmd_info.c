@@ -111,6 +111,10 @@ int cmd_info(int argc, char **argv)
                    emu.boot_ms);
         }
     }
+    if (status == CLI_OK && link.acks_refused > 0u) {
+        cli_error("info: the board refused %u frame(s)", (unsigned)link.acks_refused);
+        status = CLI_BAD_INPUT;
+    }
     hil_link_close(&link);
     return status;
 }

@@ -71,7 +71,7 @@ int cmd_record(int argc, char **argv)
     clock_gettime(CLOCK_MONOTONIC, &t0);
     double last_frame_s = 0.0;
     uint32_t frames = 0;
-    while (status == CLI_OK && !link.closed) {
+    while (status == CLI_OK && !link.closed && !link.record_failed) {
         struct proto_frame f;
         /* A type the board never sends: every frame is recorded in passing. */
         (void)hil_link_wait(&link, 0x7F, &f);
@@ -87,8 +87,10 @@ int cmd_record(int argc, char **argv)
         }
     }
     hil_link_close(&link);
-    if (fclose(log) != 0) {
-        status = CLI_BAD_INPUT;
+    const bool log_failed = ferror(log) != 0 || link.record_failed;
+    if (fclose(log) != 0 || log_failed) {
+        cli_error("record: %s: write failed", out_path);
+        return CLI_BAD_INPUT;
     }
     printf("record: frames=%u rx_crc_errors=%u rx_bad_frames=%u out=%s\n",
            (unsigned)link.parser.stats.frames, (unsigned)link.parser.stats.crc_errors,

@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "ctl_check.h"
 #include "sim.h"
 
 /* "S[,WHEEL[,MU]]": wheel 1..3 (default 1), friction (default 0.05). */
@@ -185,6 +186,32 @@ int cmd_sim(int argc, char **argv)
     }
     opt.controller = opt.plant;
     sim_scale_inertia(&opt.controller, mass_scale);
+    if (opt.velocity_mode) {
+        /* The board's check (hal/app.c), before anything runs. */
+        static struct ctl_config config;
+        unsigned motor = 0;
+        float rate = 0.0f, limit = 0.0f;
+        if (ctl_config_default(&config, &opt.controller.robot, &opt.controller.act,
+                               opt.controller_wheel_dynamics)) {
+            const enum ctl_check check =
+                ctl_velocity_check(&config, opt.velocity, &motor, &rate, &limit);
+            if (check == CTL_CHECK_OVER_SPEED) {
+                static const char *const names[] = {"drive1", "steer1", "drive2", "steer2"};
+                cli_error("sim: --velocity %g,%g,%g refused: OVER_SPEED (motor %s at %.1f rad/s, "
+                          "its limit %.1f rad/s)",
+                          (double)opt.velocity[0], (double)opt.velocity[1], (double)opt.velocity[2],
+                          names[motor], (double)rate, (double)limit);
+                return CLI_BAD_INPUT;
+            }
+            if (check != CTL_CHECK_OK) {
+                cli_error("sim: --velocity %g,%g,%g refused: BAD_FIELD (beyond the per-axis "
+                          "limits or not finite)",
+                          (double)opt.velocity[0], (double)opt.velocity[1],
+                          (double)opt.velocity[2]);
+                return CLI_BAD_INPUT;
+            }
+        }
+    }
     /* The plant's substep must divide the control period. */
     const double period = 1.0 / (double)opt.rate_hz;
     const double n = (double)(long)(period / 1e-4 + 0.999999);

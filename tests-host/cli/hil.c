@@ -327,8 +327,10 @@ bool hil_link_take_bytes(struct hil_link *link, const uint8_t *buf, size_t n, ui
             body[4] = f.type;
             body[5] = f.seq;
             memcpy(&body[6], f.payload, f.len);
-            (void)oclog_write_record(link->record, OCLOG_RECORD_FRAME, body,
-                                     (uint16_t)(6u + f.len));
+            if (!oclog_write_record(link->record, OCLOG_RECORD_FRAME, body,
+                                    (uint16_t)(6u + f.len))) {
+                link->record_failed = true;
+            }
         }
         if (f.type == PROTO_FAULT_REPORT && proto_unpack_fault_report(&f, &link->fault_report)) {
             link->have_fault_report = true;

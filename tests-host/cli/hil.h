@@ -43,7 +43,8 @@ struct hil_link {
     bool closed;            /**< the other end closed the link */
     bool have_fault_report; /**< the board reported a crashed boot (kept in passing) */
     struct proto_fault_report fault_report;
-    FILE *record; /**< when set, every frame received is logged as an OCLOG_RECORD_FRAME */
+    FILE *record;       /**< when set, every frame received is logged as an OCLOG_RECORD_FRAME */
+    bool record_failed; /**< a record could not be written */
     const struct hil_transport *transport; /**< NULL: the file descriptors */
     void *transport_ctx;
 };

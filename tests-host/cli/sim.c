@@ -138,6 +138,7 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     const long homing_take_steps_max =
         (long)((0.05 + (double)options->remote_latency_s) * (double)options->rate_hz) + 1;
     bool homing_taken = false;
+    bool homed_holding = false; /* homed, waiting for rest before the lap */
 
     const float dt = 1.0f / options->rate_hz;
     const double duration = options->duration_s > 0.0f ? (double)options->duration_s
@@ -247,7 +248,20 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
                                (double)out.telemetry.pose_des[1]};
         if (!tracking) {
             homing_steps++;
-            if (out.mode == CTL_MODE_HOLD) {
+            if (out.mode == CTL_MODE_HOLD && (out.status & CTL_STATUS_AT_REST) == 0u) {
+                /* Homed and holding: motion starts only at rest (the board
+                 * refuses it before, NOT_AT_REST), 200 ms after the robot is still. */
+                homed_holding = true;
+                if (homing_steps >= homing_steps_max) {
+                    result->homing_failed = true; /* never at rest */
+                    break;
+                }
+            } else if (homed_holding && out.mode == CTL_MODE_IDLE) {
+                /* Homed, and a fault took the motors off before the lap began:
+                 * the run goes on without it, its steps counted in the duration
+                 * (an injection's effect is the result). */
+                homing_steps--;
+            } else if (out.mode == CTL_MODE_HOLD) {
                 /* Homed: record the angles' errors and the frame, then start the lap. */
                 for (int i = 0; i < 3; i++) {
                     result->homing_phi_err_rad =

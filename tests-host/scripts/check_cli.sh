@@ -93,6 +93,12 @@ expect_bad "impulse bad params" "$tmp/bad.params:2" "$bin" impulse --phi 0,0,0 -
 expect_bad "bench bad seconds" "--seconds takes" "$bin" bench --seconds 0
 expect_bad "sim no trajectory" "--trajectory circle|ellipse or --velocity VX,VY,W is required" "$bin" sim
 expect_bad "sim bad velocity" "--velocity takes VX,VY,W" "$bin" sim --velocity 1,2
+# Checked as a vector against each motor's speed limit, as the board does.
+expect_bad "sim velocity over a motor's speed" "refused: OVER_SPEED (motor drive1 at 55.0 rad/s, its limit 43.4 rad/s)" \
+    "$bin" sim --velocity 1,1,2
+expect_bad "sim velocity beyond an axis" "refused: BAD_FIELD" "$bin" sim --velocity 0,1.5,0
+expect_bad "sim csv write error" "error writing '/dev/full'" "$bin" sim --trajectory circle \
+    --duration 0.1 --out /dev/full
 expect_bad "sim bad trajectory" "--trajectory takes circle or ellipse" "$bin" sim --trajectory square
 expect_bad "sim bad injection" "--inject takes KIND@SECONDS" "$bin" sim --trajectory circle --inject meteor@1
 expect_bad "sim injection time" "--inject takes KIND@SECONDS" "$bin" sim --trajectory circle --inject nan@-3

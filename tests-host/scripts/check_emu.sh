@@ -76,10 +76,12 @@ fi
 f407_budget=${F407_INSN_BUDGET:-2300}
 # Homing from just short of the index (350 deg) takes under 0.5 s.
 start="--initial-phi 350,350,350"
+# The lap starts when the robot has been at rest for 200 ms after homing
+# (about 1.1 s: the hold settles the heading first), so 4 s leave it 2.4 s.
 for traj in circle ellipse; do
-    emu=$("$bin" hil --emulate "$elf" --trajectory $traj --duration 3 $start \
+    emu=$("$bin" hil --emulate "$elf" --trajectory $traj --duration 4 $start \
         --out "$tmp/$traj.oclog" 2>&1)
-    sim=$("$bin" sim --trajectory $traj --duration 3 --home yes $start 2>&1 | tail -n 1)
+    sim=$("$bin" sim --trajectory $traj --duration 4 --home yes $start 2>&1 | tail -n 1)
     echo "check_emu: emulated: $emu"
     echo "check_emu: host sim: $sim"
     e=$(field rms_pos_mm "$emu")
@@ -108,7 +110,7 @@ done
 
 # The costliest mode of check_pil.sh on this board: a velocity ramp on every
 # axis with a STOP during it.
-out=$("$bin" hil --emulate "$elf" --velocity -1,0.5,-2 --stop-at 1.5 --duration 2 $start \
+out=$("$bin" hil --emulate "$elf" --velocity -0.8,0.4,-1.6 --stop-at 1.5 --duration 2 $start \
     --out "$tmp/ramp.oclog" 2>&1)
 insns=$(field isr_insns_max "$out")
 rep=$("$bin" replay "$tmp/ramp.oclog" --check 2>&1)

@@ -53,9 +53,11 @@ out=$("$bin" replay "$tmp/short.oclog" --check 2>&1) && echo "$out" | grep -q "s
 # velocity ramps on every axis, a STOP taken during one, an index pulse in a
 # ramp, the three steering index pulses and a STOP in one step (step 167 of
 # the casters started at 5, 3.52 and 4.3 degrees), homing with a caster still
-# unknown. Each log replays bit-exactly.
-for mode in "--velocity -1,0.5,-2 --stop-at 1.5 --duration 2" \
-    "--velocity 1,1,2 --stop-at 0.5 --duration 1" \
+# unknown. Each log replays bit-exactly. The ramps are the fastest the board
+# takes in their directions (ctl_velocity_check: -1,0.5,-2 and 1,1,2 ask a drive
+# for more than its speed limit and are refused, OVER_SPEED, below).
+for mode in "--velocity -0.8,0.4,-1.6 --stop-at 1.5 --duration 2" \
+    "--velocity 0.6,0.6,1.4 --stop-at 0.5 --duration 1" \
     "--velocity -1,-0.002,-0.5 --stop-at 1.2 --duration 1.3" \
     "--velocity 0,-0.3,0 --initial-phi 5,3.52,4.3 --stop-at 0.167 --duration 0.3" \
     "--trajectory ellipse --home yes --initial-phi -3,-3,-20 --duration 0.5"; do
@@ -135,4 +137,33 @@ rc=$?
 [ $rc -eq 0 ] && echo "$out" | grep -q "frames=2 " && ok "record: $out" || bad "record (exit $rc): $out"
 out=$("$bin" replay "$tmp/rec.oclog" 2>&1)
 echo "$out" | grep -q "steps=0 mismatches=0 frames=2" && ok "recorded stream: $out" || bad "recorded stream: $out"
+
+# A board that refuses: each refusal on stderr with its reason, then exit 2
+# (before: a refused velocity printed no error, fault=none, and exit 0).
+out=$(timeout 60 "$bin" hil --qemu "$elf" --velocity 1,1,2 --duration 0.2 --out "$tmp/r.oclog" 2>&1)
+rc=$?
+if [ $rc -eq 2 ] && echo "$out" | grep -q "^refused: COMMAND VELOCITY: OVER_SPEED (result BAD_VALUE" &&
+    echo "$out" | grep -q "hil: the board refused 1 frame" && ! echo "$out" | grep -q "^result:"; then
+    ok "hil against a board that refuses: exit 2, $(echo "$out" | head -n 1)"
+else
+    bad "hil against a board that refuses (exit $rc): $out"
+fi
+# Write errors: one line, exit 2, for the log, the CSV and a recording.
+for args in "--out /dev/full" "--out $tmp/w.oclog --csv /dev/full"; do
+    # shellcheck disable=SC2086
+    out=$(timeout 60 "$bin" hil --qemu "$elf" --velocity 0.5,0,0 --duration 0.2 $args 2>&1)
+    rc=$?
+    if [ $rc -eq 2 ] && [ "$(echo "$out" | wc -l)" -eq 1 ] && echo "$out" | grep -q "write failed"; then
+        ok "hil $args: exit 2: $out"
+    else
+        bad "hil $args (exit $rc): $out"
+    fi
+done
+out=$("$bin" record --device "$tmp/dev" --out /dev/full 2>&1)
+rc=$?
+if [ $rc -eq 2 ] && [ "$(echo "$out" | wc -l)" -eq 1 ] && echo "$out" | grep -q "/dev/full: write failed"; then
+    ok "record --out /dev/full: exit 2: $out"
+else
+    bad "record --out /dev/full (exit $rc): $out"
+fi
 finish
