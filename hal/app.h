@@ -21,7 +21,7 @@
 #include "protocol.h"
 
 /* Firmware faults (app_faults). All latch until PROTO_CLEAR_FAULT with the
- * robot in IDLE and refuse motion until then; APP_FAULTS_MOTOR_OFF also
+ * robot in IDLE and at rest, and refuse motion until then; APP_FAULTS_MOTOR_OFF also
  * switch the motors off at once; APP_FAULT_CLOCK is a warning only. */
 #define APP_FAULT_OVERRUN    (1u << 0)  /**< a control tick ran late (missed its period) */
 #define APP_FAULT_ESTOP      (1u << 1)  /**< the e-stop input was active */
@@ -97,7 +97,7 @@ struct app {
 
     /* Hardware in the loop (docs/protocol.md): samples from the link replace
      * the encoders, each one triggers exactly one step. */
-    bool hil;                       /**< set once by PROTO_HIL_START, until reset */
+    bool hil;                       /**< set by PROTO_HIL_START, until PROTO_HIL_STOP or reset */
     bool hil_init_pending;          /**< restart the controller at the next sample */
     uint32_t hil_step;              /**< main -> tick, under the lock: the sample's step... */
     uint8_t hil_flags;              /**< ...and PROTO_HIL_FLAG_* (its counts go into in) */
