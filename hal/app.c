@@ -529,6 +529,25 @@ static uint8_t session_check(struct app *app, uint8_t type, const struct proto_s
     return PROTO_REASON_NONE;
 }
 
+/* The message length after the session reference of a host frame that has one. */
+static size_t body_len(uint8_t type)
+{
+    switch (type) {
+    case PROTO_COMMAND:
+        return PROTO_COMMAND_LEN;
+    case PROTO_SET_GAINS:
+        return PROTO_GAINS_LEN;
+    case PROTO_SET_TELEMETRY:
+        return 2u;
+    case PROTO_HIL_START:
+        return PROTO_HIL_START_LEN;
+    case PROTO_HIL_SAMPLE:
+        return PROTO_HIL_SAMPLE_LEN;
+    default:
+        return 0u; /* HEARTBEAT, CLEAR_FAULT, HIL_STOP: the reference only */
+    }
+}
+
 /* HIL_STOP: back to the periodic tick on the board's own encoders, the
  * controller restarted in IDLE at rest at the origin, steering unknown (as at
  * boot), every latched fault kept. */
@@ -575,6 +594,11 @@ __attribute__((noinline)) static void handle_frame(struct app *app, struct proto
             return;
         }
         app->rx_cmd_seq = ref.cmd_seq;
+        if (f->len != body_len(f->type)) {
+            /* Checked first: a damaged frame is neither fresh nor a sign of life. */
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
+            return;
+        }
         const uint8_t verdict = session_check(app, f->type, &ref);
         if (verdict != PROTO_REASON_NONE) {
             /* STOP and IDLE are never refused: whatever their session and seq. */

@@ -64,7 +64,8 @@ void hal_tick_attach(hal_tick_fn fn, void *ctx);
 /**
  * Start the control tick at @p rate_hz (HAL_TICK_MIN_HZ..HAL_TICK_MAX_HZ, a
  * divisor of 1 MHz): the attached handler runs in its interrupt from then on.
- * @return false (no tick, HAL_BOARD_TICK_RATE set) for an impossible rate. Context: init.
+ * @return false (no tick, HAL_BOARD_TICK_RATE set) for an impossible rate.
+ * Context: init; or main after hal_tick_stop(), to start it again (HIL_STOP).
  */
 bool hal_tick_start(uint32_t rate_hz);
 

@@ -282,10 +282,13 @@ static void bad_frames_are_counted_and_change_nothing(void **state)
     const size_t n = proto_encode(PROTO_SET_GAINS, 1, payload, proto_pack_gains(&g, payload), wire);
     wire[5] ^= 0x10;
     fake_hal_receive(wire, n);
+    const uint32_t seq0 = app->session_seq;
     host_send(0x55, NULL, 0);               /* unknown type */
     host_send(PROTO_HEARTBEAT, payload, 3); /* wrong length */
     host_send(PROTO_COMMAND, payload, 5);   /* wrong length */
     run(3);
+    /* Damaged frames are neither fresh nor signs of life. */
+    assert_int_equal(app->session_seq, seq0);
     assert_true(app->parser.stats.bad_frames + app->parser.stats.crc_errors +
                     app->parser.stats.overflows >=
                 2);
