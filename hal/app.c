@@ -16,6 +16,7 @@
 #include "app.h"
 
 #include "app_config.h"
+#include "ctl_check.h"
 
 static struct app app_storage;
 
@@ -85,25 +86,6 @@ static bool motion_kind(uint8_t kind)
 {
     return kind == CTL_CMD_HOLD || kind == CTL_CMD_TRAJECTORY || kind == CTL_CMD_VELOCITY ||
            kind == CTL_CMD_HOME;
-}
-
-/*
- * The controller's estimate at rest, as the last step left it: body speed,
- * turn rate and every steering rate below APP_REST_* (a CLEAR_FAULT re-arms
- * only a robot at rest: the motors are off in IDLE, but a robot cut at speed
- * still rolls). Not inlined: a clear's path only.
- */
-__attribute__((noinline)) static bool estimate_at_rest(const struct ctl *ctl)
-{
-    const float *nu = ctl->est.nu;
-    const float *rate = ctl->est.joint_rate_rad_s;
-    bool still = ctl->est.valid &&
-                 nu[0] * nu[0] + nu[1] * nu[1] < APP_REST_SPEED_M_S * APP_REST_SPEED_M_S &&
-                 fmath_absf(nu[2]) < APP_REST_RATE_RAD_S;
-    for (unsigned c = 0; c < ROBOT_NCHAIN; c++) {
-        still = still && fmath_absf(rate[2u * c + 1u]) < APP_REST_STEER_RAD_S; /* steer c */
-    }
-    return still;
 }
 
 /* The command of a step that takes none: CTL_CMD_NONE, every field zero. */
@@ -190,14 +172,21 @@ void app_control_tick(struct app *app)
         const uint8_t kind = app->mailbox.kind;
         /* Motion waits for a clear; a clear waits for rest and a released e-stop. */
         uint8_t reason = PROTO_REASON_NONE;
+        /* Motion and clearing only at rest (the last step's monitor_rest());
+         * a velocity setpoint also while the mode is VELOCITY already: a
+         * host's stream of setpoints updates the jerk-limited reference. */
+        const bool rest = app->ctl.monitor.at_rest;
         if ((faults & APP_FAULTS_NO_MOTION) != 0u && motion_kind(kind)) {
             reason = PROTO_REASON_FAULT_LATCHED;
+        } else if (motion_kind(kind) && !rest &&
+                   !(kind == CTL_CMD_VELOCITY && app->ctl.mode == CTL_MODE_VELOCITY)) {
+            reason = PROTO_REASON_NOT_AT_REST;
         } else if (kind == CTL_CMD_CLEAR_FAULT) {
             if (app->ctl.mode != CTL_MODE_IDLE) {
                 reason = PROTO_REASON_NOT_IDLE;
-            } else if (!estimate_at_rest(&app->ctl)) {
+            } else if (!rest) {
                 reason = PROTO_REASON_NOT_AT_REST;
-            } else if (!hal_estop_release()) {
+            } else if (!hal_estop_release()) { /* last: it releases the latch */
                 reason = PROTO_REASON_ESTOP;
             }
         }
@@ -321,7 +310,7 @@ static void send_info(struct app *app)
 
 static bool gain_ok(float g, float max)
 {
-    return g == g && g >= 0.0f && g <= max; /* g == g: not NaN */
+    return g == g && g > 0.0f && g <= max; /* g == g: not NaN */
 }
 
 static bool stop_kind(uint8_t kind)
@@ -404,7 +393,7 @@ static bool hil_start_ok(const struct proto_hil_start *st)
 
 /*
  * Why HIL_START is refused now, or PROTO_REASON_NONE: only in IDLE with no
- * command waiting, and with no latched fault (a restart clears none).
+ * command waiting, at rest, and with no latched fault (a restart clears none).
  */
 static uint8_t hil_start_refusal(const struct app *app)
 {
@@ -413,6 +402,9 @@ static uint8_t hil_start_refusal(const struct app *app)
     }
     if (app->ctl.mode != CTL_MODE_IDLE || app->ack_pending) {
         return PROTO_REASON_NOT_IDLE;
+    }
+    if (!app->ctl.monitor.at_rest) {
+        return PROTO_REASON_NOT_AT_REST; /* IDLE, but coasting */
     }
     if ((app->faults & APP_FAULTS_NO_MOTION) != 0u || app->ctl.faults != 0u) {
         return PROTO_REASON_FAULT_LATCHED;
@@ -557,6 +549,25 @@ static uint32_t watchdog_timeout_us(uint32_t rate_hz)
     return wdg_us > APP_WATCHDOG_MIN_US ? wdg_us : APP_WATCHDOG_MIN_US;
 }
 
+/* The message length after the session reference of a host frame that has one. */
+static size_t body_len(uint8_t type)
+{
+    switch (type) {
+    case PROTO_COMMAND:
+        return PROTO_COMMAND_LEN;
+    case PROTO_SET_GAINS:
+        return PROTO_GAINS_LEN;
+    case PROTO_SET_TELEMETRY:
+        return 2u;
+    case PROTO_HIL_START:
+        return PROTO_HIL_START_LEN;
+    case PROTO_HIL_SAMPLE:
+        return PROTO_HIL_SAMPLE_LEN;
+    default:
+        return 0u; /* HEARTBEAT, CLEAR_FAULT, HIL_STOP: the reference only */
+    }
+}
+
 /* HIL_STOP: back to the periodic tick on the board's own encoders, the
  * controller restarted in IDLE at rest at the origin, steering unknown (as at
  * boot), every latched fault kept. */
@@ -607,6 +618,11 @@ __attribute__((noinline)) static void handle_frame(struct app *app, struct proto
             return;
         }
         app->rx_cmd_seq = ref.cmd_seq;
+        if (f->len != body_len(f->type)) {
+            /* Checked first: a damaged frame is neither fresh nor a sign of life. */
+            send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
+            return;
+        }
         const uint8_t verdict = session_check(app, f->type, &ref);
         if (verdict != PROTO_REASON_NONE) {
             /* STOP and IDLE are never refused: whatever their session and seq. */
@@ -641,6 +657,18 @@ __attribute__((noinline)) static void handle_frame(struct app *app, struct proto
             send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_BAD_FIELD);
             return;
         }
+        if (m.kind == CTL_CMD_VELOCITY) {
+            /* As a vector, through the kinematics, against every motor's limit:
+             * here, not in the tick (its budget). */
+            const enum ctl_check check =
+                ctl_velocity_check(&app->config, m.velocity, NULL, NULL, NULL);
+            if (check != CTL_CHECK_OK) {
+                send_ack(app, PROTO_BAD_VALUE,
+                         check == CTL_CHECK_OVER_SPEED ? PROTO_REASON_OVER_SPEED
+                                                       : PROTO_REASON_BAD_FIELD);
+                return;
+            }
+        }
         cmd.kind = m.kind;
         cmd.trajectory = m.trajectory;
         cmd.semi_x_m = m.semi_x_m;
@@ -664,12 +692,28 @@ __attribute__((noinline)) static void handle_frame(struct app *app, struct proto
             send_ack(app, PROTO_BAD_LENGTH, PROTO_REASON_NONE);
             return;
         }
+        if (app->ctl.mode != CTL_MODE_IDLE) {
+            send_ack(app, PROTO_REFUSED, PROTO_REASON_NOT_IDLE); /* never mid-path */
+            return;
+        }
         for (int a = 0; a < 3; a++) {
             if (!gain_ok(g.kp_1_s2[a], APP_GAIN_KP_MAX_1_S2) ||
                 !gain_ok(g.kv_1_s[a], APP_GAIN_KV_MAX_1_S)) {
                 send_ack(app, PROTO_BAD_VALUE, PROTO_REASON_GAIN_RANGE);
                 return;
             }
+        }
+        /* The loop they make: positive, damped, and slow beside the rate. */
+        static const uint8_t gain_reason[] = {
+            [CTL_CHECK_GAIN_RANGE] = PROTO_REASON_GAIN_RANGE,
+            [CTL_CHECK_UNDERDAMPED] = PROTO_REASON_UNDERDAMPED,
+            [CTL_CHECK_TOO_FAST] = PROTO_REASON_GAIN_TOO_FAST,
+        };
+        const enum ctl_check check =
+            ctl_gains_check(g.kp_1_s2, g.kv_1_s, (float)app->rate_hz, NULL);
+        if (check != CTL_CHECK_OK) {
+            send_ack(app, PROTO_BAD_VALUE, gain_reason[check]);
+            return;
         }
         const uint32_t saved = hal_lock_tick();
         __builtin_memcpy(app->config.gains.kp_1_s2, g.kp_1_s2, sizeof(g.kp_1_s2));

@@ -21,7 +21,7 @@
 #include "protocol.h"
 
 /* Firmware faults (app_faults). All latch until PROTO_CLEAR_FAULT with the
- * robot in IDLE and refuse motion until then; APP_FAULTS_MOTOR_OFF also
+ * robot in IDLE and at rest, and refuse motion until then; APP_FAULTS_MOTOR_OFF also
  * switch the motors off at once; APP_FAULT_CLOCK is a warning only. */
 #define APP_FAULT_OVERRUN    (1u << 0)  /**< a control tick ran late (missed its period) */
 #define APP_FAULT_ESTOP      (1u << 1)  /**< the e-stop input was active */
@@ -45,11 +45,6 @@
 #define APP_TELEMETRY_MAX_TICKS     10000u
 #define APP_GAIN_KP_MAX_1_S2        400.0f
 #define APP_GAIN_KV_MAX_1_S         80.0f
-/** At rest for CLEAR_FAULT (issue 16): the estimated body speed and every
- * steering rate below these (docs/safety.md). */
-#define APP_REST_SPEED_M_S   0.005f
-#define APP_REST_RATE_RAD_S  0.02f
-#define APP_REST_STEER_RAD_S 0.05f
 /** Watchdog timeout, at least this many control periods at the fastest LSI. */
 #define APP_WATCHDOG_PERIODS 8u
 /** ...and never below this, so that a long main-loop pass (a frame) is covered. */
@@ -114,7 +109,7 @@ struct app {
 
     /* Hardware in the loop (docs/protocol.md): samples from the link replace
      * the encoders, each one triggers exactly one step. */
-    bool hil;                       /**< set once by PROTO_HIL_START, until reset */
+    bool hil;                       /**< set by PROTO_HIL_START, until PROTO_HIL_STOP or reset */
     bool hil_init_pending;          /**< restart the controller at the next sample */
     uint32_t hil_step;              /**< main -> tick, under the lock: the sample's step... */
     uint8_t hil_flags;              /**< ...and PROTO_HIL_FLAG_* (its counts go into in) */

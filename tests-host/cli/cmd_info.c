@@ -210,6 +210,10 @@ int cmd_info(int argc, char **argv)
             status = status == CLI_OK ? query(&link, &emu, status_too) : status;
         }
     }
+    if (status == CLI_OK && link.acks_refused > 0u) {
+        cli_error("info: the board refused %u frame(s)", (unsigned)link.acks_refused);
+        status = CLI_BAD_INPUT;
+    }
     hil_link_close(&link);
     return status;
 }

@@ -45,7 +45,8 @@ struct hil_link {
     struct proto_fault_report fault_report;
     bool have_status; /**< a STATUS came (the last one kept in passing) */
     struct proto_status status;
-    FILE *record; /**< when set, every frame received is logged as an OCLOG_RECORD_FRAME */
+    FILE *record;       /**< when set, every frame received is logged as an OCLOG_RECORD_FRAME */
+    bool record_failed; /**< a record could not be written */
     const struct hil_transport *transport; /**< NULL: the file descriptors */
     void *transport_ctx;
 };
