@@ -248,10 +248,19 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
                                (double)out.telemetry.pose_des[1]};
         if (!tracking) {
             homing_steps++;
+            if (out.mode == CTL_MODE_HOLD && !homed_holding) {
+                /* Homing ended: its time and the angles' errors, at its end. */
+                for (int i = 0; i < 3; i++) {
+                    result->homing_phi_err_rad =
+                        fmax(result->homing_phi_err_rad,
+                             fabs(remainder((double)tm->phi_rad[i] - q_now[3 + i], 2.0 * M_PI)));
+                }
+                result->homing_s = (double)homing_steps * (double)dt;
+                homed_holding = true;
+            }
             if (out.mode == CTL_MODE_HOLD && (out.status & CTL_STATUS_AT_REST) == 0u) {
                 /* Homed and holding: motion starts only at rest (the board
                  * refuses it before, NOT_AT_REST), 200 ms after the robot is still. */
-                homed_holding = true;
                 if (homing_steps >= homing_steps_max) {
                     result->homing_failed = true; /* never at rest */
                     break;
@@ -262,13 +271,7 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
                  * (an injection's effect is the result). */
                 homing_steps--;
             } else if (out.mode == CTL_MODE_HOLD) {
-                /* Homed: record the angles' errors and the frame, then start the lap. */
-                for (int i = 0; i < 3; i++) {
-                    result->homing_phi_err_rad =
-                        fmax(result->homing_phi_err_rad,
-                             fabs(remainder((double)tm->phi_rad[i] - q_now[3 + i], 2.0 * M_PI)));
-                }
-                result->homing_s = (double)homing_steps * (double)dt;
+                /* Homed and at rest: record the frame, then start the lap. */
                 align_plant[0] = x;
                 align_plant[1] = y;
                 align_plant[2] = beta;
