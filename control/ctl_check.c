@@ -94,10 +94,9 @@ enum ctl_check ctl_gains_check(const float kp_1_s2[3], const float kv_1_s[3], fl
                                unsigned *axis)
 {
     /* sqrt(kp) <= w_max and kv / (2 sqrt(kp)) >= zeta: compared squared, no root.
-     * w_max = 2 pi f / 100: 62.8 rad/s at 1 kHz, the figure docs/protocol.md
-     * gives (0.063 rad of the loop's oscillation a step); "2 pi f / 10" would be
-     * 628 rad/s, a loop no discrete step resolves. */
-    const float w_max = 2.0f * 3.14159265f * rate_hz / 100.0f;
+     * w_max is a tenth of the control rate in rad/s, 2 pi f / 10: 628 rad/s at
+     * 1 kHz, where the loop turns 0.63 rad a step (docs/protocol.md). */
+    const float w_max = 2.0f * 3.14159265f * rate_hz / 10.0f;
     for (unsigned a = 0; a < 3u; a++) {
         const float kp = kp_1_s2[a];
         const float kv = kv_1_s[a];

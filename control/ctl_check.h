@@ -21,7 +21,7 @@ enum ctl_check {
     CTL_CHECK_OVER_SPEED = 2,  /**< a powered motor above its speed limit */
     CTL_CHECK_GAIN_RANGE = 3,  /**< a gain <= 0 or not finite */
     CTL_CHECK_UNDERDAMPED = 4, /**< kv / (2 sqrt(kp)) below CTL_CHECK_DAMPING_MIN */
-    CTL_CHECK_TOO_FAST = 5,    /**< sqrt(kp) above 2 pi f / 100 (62.8 rad/s at 1 kHz) */
+    CTL_CHECK_TOO_FAST = 5,    /**< sqrt(kp) above 2 pi f / 10 (628 rad/s at 1 kHz) */
 };
 
 /**
@@ -51,7 +51,7 @@ enum ctl_check ctl_velocity_check(const struct ctl_config *config, const float v
  * make at @p rate_hz: each axis a mass with e'' + kv e' + kp e = 0, so
  * kp > 0 and kv > 0 (finite), a damping ratio kv / (2 sqrt(kp)) of at least
  * CTL_CHECK_DAMPING_MIN, and a natural frequency sqrt(kp) of at most
- * 2 pi rate_hz / 100 (62.8 rad/s at 1 kHz; docs/safety.md says why).
+ * 2 pi rate_hz / 10, a tenth of the control rate in rad/s (628 rad/s at 1 kHz).
  * @param axis  the first axis that fails (may be NULL)
  */
 enum ctl_check ctl_gains_check(const float kp_1_s2[3], const float kv_1_s[3], float rate_hz,

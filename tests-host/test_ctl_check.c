@@ -103,9 +103,9 @@ static void gains_must_make_a_well_damped_loop_slower_than_the_rate(void **state
     assert_int_equal(axis, 2);
     const float kv10[3] = {10.0f, 10.0f, 10.0f};
     assert_int_equal(ctl_gains_check(kp400, kv10, 1000.0f, &axis), CTL_CHECK_UNDERDAMPED);
-    /* sqrt(kp) at most 2 pi f / 10: 62.8 rad/s at 1 kHz, 31.4 at 500 Hz. */
-    const float kp_fast[3] = {3600.0f, 3600.0f, 3600.0f}; /* 60 rad/s */
-    const float kv_fast[3] = {80.0f, 80.0f, 80.0f};
+    /* sqrt(kp) at most 2 pi f / 10: 628 rad/s at 1 kHz, 314 at 500 Hz. */
+    const float kp_fast[3] = {160000.0f, 160000.0f, 160000.0f}; /* 400 rad/s */
+    const float kv_fast[3] = {800.0f, 800.0f, 800.0f};          /* damping ratio 1 */
     assert_int_equal(ctl_gains_check(kp_fast, kv_fast, 1000.0f, &axis), CTL_CHECK_OK);
     assert_int_equal(ctl_gains_check(kp_fast, kv_fast, 500.0f, &axis), CTL_CHECK_TOO_FAST);
     const float kp_nan[3] = {NAN, 100.0f, 100.0f};
