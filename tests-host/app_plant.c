@@ -186,8 +186,8 @@ uint32_t app_plant_open_session(struct app_plant *h, uint16_t timeout_ms)
 bool app_plant_ack(const struct app_plant *h, uint8_t type, uint32_t cmd_seq, struct proto_ack *ack)
 {
     const uint32_t kept = h->acks_n < APP_PLANT_ACKS ? h->acks_n : APP_PLANT_ACKS;
-    for (uint32_t i = 0; i < kept; i++) {
-        const struct proto_ack *a = &h->acks[(h->acks_n - 1u - i) % APP_PLANT_ACKS];
+    for (uint32_t back = 1; back <= kept; back++) { /* the newest first */
+        const struct proto_ack *a = &h->acks[(h->acks_n - back) % APP_PLANT_ACKS];
         if (a->type == type && a->cmd_seq == cmd_seq) {
             *ack = *a;
             return true;
