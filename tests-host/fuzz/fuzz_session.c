@@ -209,6 +209,8 @@ static struct {
     bool nonce_pending;
     uint32_t heartbeat_seq; /**< a HEARTBEAT sent, 0: none waiting for its verdict */
     uint32_t heartbeat_session;
+    size_t heartbeat_end; /**< the end of its bytes in the board's input */
+    bool heartbeat_refused;
     uint32_t hil_step;
     uint32_t acks_seen;
     uint32_t received[8];
@@ -386,6 +388,8 @@ static void send_fresh(uint8_t type, const uint8_t *payload, size_t len, uint8_t
     if (type == PROTO_HEARTBEAT) {
         fs.heartbeat_seq = seq;
         fs.heartbeat_session = fs.h->session_id;
+        fs.heartbeat_end = fake_hal.rx_len;
+        fs.heartbeat_refused = false;
     }
 }
 
@@ -513,6 +517,9 @@ static bool take_answers(void)
     }
     for (uint32_t i = from; i < h->acks_n; i++) {
         const struct proto_ack *a = &h->acks[i % APP_PLANT_ACKS];
+        if (a->type == PROTO_HEARTBEAT && a->cmd_seq == fs.heartbeat_seq) {
+            fs.heartbeat_refused = true;
+        }
         if (a->result != PROTO_OK || a->type > PROTO_HIL_STOP) {
             continue;
         }
@@ -565,10 +572,10 @@ static void tick(void)
         fail("plant", "the plant's state is not finite");
     }
     const bool hil_started = take_answers();
-    if (fs.heartbeat_seq != 0u) {
-        struct proto_ack a;
+    if (fs.heartbeat_seq != 0u && read_up_to(fs.heartbeat_end)) {
+        /* Read: taken unless refused (a heartbeat is answered only then). */
         if (fs.heartbeat_session == app->session_id && fs.heartbeat_session != 0u &&
-            !app_plant_ack(fs.h, PROTO_HEARTBEAT, fs.heartbeat_seq, &a)) {
+            !fs.heartbeat_refused) {
             cov.taken_type[PROTO_HEARTBEAT]++;
         }
         fs.heartbeat_seq = 0u;
@@ -708,6 +715,27 @@ static void run(uint32_t n)
     }
 }
 
+/* What a refused frame must leave as it was. */
+struct board_state {
+    uint32_t session_seq, mailbox_seq, telemetry_ticks;
+    uint8_t mailbox_kind;
+    struct ctl_gains gains;
+    bool hil, heard;
+};
+
+static void board_state(struct board_state *b)
+{
+    const struct app *app = fs.app;
+    memset(b, 0, sizeof(*b));
+    b->session_seq = app->session_seq;
+    b->mailbox_seq = app->mailbox.seq;
+    b->mailbox_kind = app->mailbox.kind;
+    b->telemetry_ticks = app->telemetry_ticks;
+    b->gains = app->config.gains;
+    b->hil = app->hil;
+    b->heard = app->heard;
+}
+
 /*
  * (5) A frame that must be refused, sent alone in a main-loop pass of its own
  * (the frames before it handled first): it changes nothing, and its ACK is a
@@ -723,12 +751,8 @@ static void send_refused(const uint8_t *wire, size_t n, uint8_t type, uint8_t ki
     }
     (void)take_answers();
     update_heard();
-    const uint32_t session_seq = app->session_seq;
-    const uint32_t mailbox_seq = app->mailbox.seq;
-    const struct ctl_gains gains = app->config.gains;
-    const uint32_t telemetry_ticks = app->telemetry_ticks;
-    const bool hil = app->hil;
-    const bool heard = app->heard;
+    struct board_state before, after;
+    board_state(&before);
     const bool ack_was_pending =
         app->ack_pending && app->ack_type == type && app->ack_cmd_seq == seq;
     const uint32_t acks0 = h->acks_n;
@@ -738,22 +762,23 @@ static void send_refused(const uint8_t *wire, size_t n, uint8_t type, uint8_t ki
     if (fake_hal.rx_pos < fake_hal.rx_len) {
         fail("stale", "a frame alone on the line not read in one main-loop pass");
     }
+    board_state(&after);
     cov.armed[INV_STALE]++;
     const bool taken = type == PROTO_COMMAND && stop_kind(kind);
-    if (app->session_seq != session_seq) {
+    if (after.session_seq != before.session_seq) {
         fail("stale", "a stale or foreign frame moved the session's cmd_seq");
     }
-    if (memcmp(&gains, &app->config.gains, sizeof(gains)) != 0 ||
-        telemetry_ticks != app->telemetry_ticks || hil != app->hil) {
+    if (memcmp(&before.gains, &after.gains, sizeof(before.gains)) != 0 ||
+        before.telemetry_ticks != after.telemetry_ticks || before.hil != after.hil) {
         fail("stale", "a stale or foreign frame changed the board's state");
     }
-    if (!heard && app->heard) {
+    if (!before.heard && after.heard) {
         fail("stale", "a stale or foreign frame was a sign of life");
     }
-    if (!taken && app->mailbox.seq != mailbox_seq) {
+    if (!taken && after.mailbox_seq != before.mailbox_seq) {
         fail("stale", "a stale or foreign frame posted a command");
     }
-    if (taken && (app->mailbox.seq == mailbox_seq || !stop_kind(app->mailbox.kind))) {
+    if (taken && (after.mailbox_seq == before.mailbox_seq || !stop_kind(after.mailbox_kind))) {
         fail("stale", "a stale or foreign STOP/IDLE was not taken");
     }
     bool refused = false;
@@ -839,8 +864,9 @@ static void op(const uint8_t *r)
     const struct app *app = fs.app;
     if (getenv("FS_DEBUG") != NULL) {
         fprintf(stderr, "TRACE %.3f op %u args %u %u %u %u %u %u ticks %u mode %u mailbox %u/%u\n",
-                (double)fs.h->ticks / FS_RATE_HZ, r[0] % OP_N, a[0], a[1], a[2], a[3], a[4], a[5],
-                r[7] % 8u, app->ctl.mode, app->mailbox.seq, app->mailbox_done_seq);
+                (double)fs.h->ticks / FS_RATE_HZ, (unsigned)(r[0] % OP_N), a[0], a[1], a[2], a[3],
+                a[4], a[5], r[7] % 8u, (unsigned)app->ctl.mode, app->mailbox.seq,
+                app->mailbox_done_seq);
     }
     switch (r[0] % OP_N) {
     case OP_OPEN: {
