@@ -70,13 +70,11 @@ check mass_1.2 "rms <= 3 && max <= 8"
 # 100 ms, docs/safety.md) comes before 2 s of persistent saturation would: a
 # controlled stop, then the motors off (mode 0) at rest.
 spawn saturation "$bin" sim --trajectory circle --period 15 --duration 40
-# A velocity setpoint beyond the motors (1, 1, 2): the velocity mode has no
-# following error, so 2 s at under half the command is the persistent-
-# saturation fault, a controlled stop, then the motors off.
-spawn saturation_velocity "$bin" sim --velocity 1,1,2 --duration 5
+# A velocity setpoint beyond the motors, (1, 1, 2), no longer reaches the
+# controller: it is refused before the run (OVER_SPEED through the inverse
+# kinematics, check_cli.sh), so no steady velocity the board takes saturates.
 wait
 check saturation "sat > 1000 && duty <= 0.95 && speed < 0.01 && mode == 0" following-error
-check saturation_velocity "sat > 1000 && duty <= 0.95 && speed < 0.01 && mode == 0" saturation
 
 # A stop mid-lap: decelerates along the path, then holds (mode 1) at rest
 # with the steering still; realistic motors (rotor inertia, gear friction).
