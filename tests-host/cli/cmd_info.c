@@ -196,10 +196,14 @@ int cmd_info(int argc, char **argv)
         status = status == CLI_OK ? query(&link, &emu, status_too) : status;
     }
     if (status == CLI_OK && clear_fault) {
-        /* CLEAR_FAULT, then the record must be gone at once and after a reset too. */
+        /* CLEAR_FAULT, then the record must be gone at once and after a reset too.
+         * It is a state change: in a session of its own (the resets ended any
+         * earlier one), with the longest command timeout, so that the silence
+         * after it is no link loss before the last query. */
         struct proto_frame f;
         struct proto_ack a;
-        if (hil_link_send(&link, PROTO_CLEAR_FAULT, NULL, 0) != 0 ||
+        if (hil_link_open_session(&link, PROTO_COMMAND_TIMEOUT_MAX_MS) != 0 ||
+            hil_link_send(&link, PROTO_CLEAR_FAULT, NULL, 0) != 0 ||
             hil_link_wait(&link, PROTO_ACK, &f) != 0 || !proto_unpack_ack(&f, &a)) {
             cli_error("info: CLEAR_FAULT: %s", link.error);
             status = CLI_BAD_INPUT;

@@ -222,12 +222,13 @@ if [ -n "$eoff" ] && awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
 else
     bad "tick-stall: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
 fi
-# The watchdog's record names where the hung boot was: the velocity mode (3),
-# the last tick's count, the main loop asleep (6) as the tick stopped.
+# The watchdog's record names where the hung boot was: the hold after homing
+# (1: the host waits for rest before its lap, docs/safety.md), the last
+# tick's count, the main loop asleep (6) as the tick stopped.
 if [ "$(field report_kind "$out")" = 2 ] && [ "$(field report_crashed_boot "$out")" = 1 ] &&
-    [ "$(field report_tick_mode "$out")" = 3 ] && [ "$(field report_main_stage "$out")" = 6 ] &&
+    [ "$(field report_tick_mode "$out")" = 1 ] && [ "$(field report_main_stage "$out")" = 6 ] &&
     [ "$(field report_tick_step "$out")" -gt 400 ]; then
-    ok "tick-stall: the watchdog record: boot 1, mode velocity, tick $(field report_tick_step "$out"), main loop stage 6 (asleep)"
+    ok "tick-stall: the watchdog record: boot 1, mode hold, tick $(field report_tick_step "$out"), main loop stage 6 (asleep)"
 else
     bad "tick-stall: the watchdog record: $out"
 fi
@@ -264,9 +265,11 @@ fi
 out=$(run_inject rx-flood@0.5 2)
 echo "check_emu: rx-flood: $out"
 fw=$(field fw_rx_overruns "$out")
+# Every frame starts with a delimiter (protocol v2), so the heartbeats come
+# through the noise whole: no link loss (before v2 they drowned in it).
 if [ -n "$(field rms_pos_mm "$out")" ] && [ "$(field resets "$out")" = 0 ] && [ -n "$fw" ] &&
-    [ "$fw" = "$(field rx_overruns "$out")" ]; then
-    ok "rx-flood: the board kept running (no reset): fault=$(field fault "$out"); STATUS rx_overruns=$fw, the emulator's ORE count $(field rx_overruns "$out")"
+    [ "$fw" = "$(field rx_overruns "$out")" ] && [ "$(field fault "$out")" = none ]; then
+    ok "rx-flood: the board kept running (no reset), the heartbeats came through: fault=none; STATUS rx_overruns=$fw, the emulator's ORE count $(field rx_overruns "$out")"
 else
     bad "rx-flood: $out"
 fi
