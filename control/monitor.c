@@ -132,6 +132,12 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
         l->reversal_max_counts[k] =
             (int32_t)(config->max_accel_counts_s2[k] * dt_s * dt_s + config->delta_margin_counts);
     }
+    /* A move of m whole counts is over a tolerance t where m > floor(t) (t >= 0): the
+     * step compares integers. */
+    const float tol = config->index_tolerance_counts;
+    l->index_tolerance_counts = tol < 0.0f                           ? -1
+                                : tol >= 0.0f && tol < 1073741824.0f ? (int32_t)tol
+                                                                     : INT32_MAX;
     l->stuck_steps = steps_of(config->stuck_time_s, dt_s);
     l->stall_steps = steps_of(config->stall_time_s, dt_s);
     l->residual_steps = steps_of(config->residual_time_s, dt_s);
@@ -148,9 +154,8 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
  * both offsets are in [0, n), so it moved by min(|d|, n - |d|) counts
  * around the turn. all_homed follows the homed flags.
  */
-static uint32_t index_pulse(struct monitor *m, const struct monitor_config *config,
-                            const struct estimator_config *est_config, const struct estimator *est,
-                            unsigned i)
+static uint32_t index_pulse(struct monitor *m, const struct estimator_config *est_config,
+                            const struct estimator *est, unsigned i)
 {
     struct monitor_index *x = &m->index[i];
     const int32_t offset = est->steer_offset_counts[i];
@@ -161,7 +166,7 @@ static uint32_t index_pulse(struct monitor *m, const struct monitor_config *conf
         const int32_t d =
             offset > x->offset_counts ? offset - x->offset_counts : x->offset_counts - offset;
         const int32_t moved = d < n - d ? d : n - d;
-        if ((float)moved > config->index_tolerance_counts) {
+        if (moved > m->limits.index_tolerance_counts) {
             faults |= MONITOR_FAULT_INDEX;
         }
         x->seen = true;
@@ -299,7 +304,7 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config
     if ((index_flags & 0x2au) != 0u) {
         for (unsigned i = 0; i < 3; i++) {
             if ((index_flags & (1u << (2u * i + 1u))) != 0u) {
-                faults |= index_pulse(m, config, est_config, est, i);
+                faults |= index_pulse(m, est_config, est, i);
             }
         }
     }

@@ -88,6 +88,10 @@ struct monitor_limits {
      * a jump where d d is above it (-1: every d; at most 2^30, above every d d) */
     int32_t jump_max_counts2[ACTUATOR_NJOINT];
     int32_t reversal_max_counts[ACTUATOR_NJOINT];
+    /** index_tolerance_counts in whole counts: a steering offset that moved by more
+     * counts than this moved by more than the tolerance (-1: any move, a negative
+     * tolerance; INT32_MAX: none, a NaN or one above every move) */
+    int32_t index_tolerance_counts;
     /* Each time of monitor_config in periods, rounded to the nearest, at least 1. */
     uint32_t stuck_steps;
     uint32_t stall_steps;
