@@ -224,31 +224,30 @@ static uint32_t index_watch(struct monitor_index *x, const struct monitor_config
  * difference of two 16-bit latches is right within 2^15 counts (8 turns of
  * 4096; the fastest motor, 1.5 times its no-load speed, turns 1.6 in a round
  * at 1 kHz, 3.2 at 500 Hz) and taken modulo a turn, so the pulses of a round
- * may be any number.
+ * may be any number. Called in the slot only when the drive had a pulse since
+ * its last check (drive_pulsed); out of line, as it is rare: 4 to 6
+ * instructions less in the worst steps (docs/step-cost.md).
  */
-static uint32_t drive_count_check(struct monitor *m, const struct monitor_config *config,
-                                  unsigned k)
+static __attribute__((noinline)) uint32_t
+drive_count_check(struct monitor *m, const struct monitor_config *config, unsigned k)
 {
     const uint8_t bit = (uint8_t)(1u << k);
-    if ((m->drive_pulsed & bit) == 0u) {
-        return 0u;
-    }
     m->drive_pulsed &= (uint8_t)~bit;
+    /* The latch this check compares with becomes the next check's. */
     const uint16_t latch = m->drive_latch[k];
-    uint32_t faults = 0u;
-    const int32_t n = config->drive_index_counts;
-    if ((m->drive_index_seen & bit) != 0u && n > 0) {
-        /* The wrap-safe difference of two 16-bit latches, then its distance from a whole turn. */
-        int32_t r = (int16_t)(uint16_t)(latch - m->drive_index_count[k]) % n;
-        r = r < 0 ? -r : r;
-        const int32_t off = 2 * r < n ? r : n - r;
-        if (off > config->drive_index_tolerance) {
-            faults |= MONITOR_FAULT_COUNT;
-        }
-    }
+    const uint16_t before = m->drive_index_count[k];
+    const bool had_one = (m->drive_index_seen & bit) != 0u;
     m->drive_index_count[k] = latch;
     m->drive_index_seen |= bit;
-    return faults;
+    const int32_t n = config->drive_index_counts;
+    if (!had_one || n <= 0) {
+        return 0u;
+    }
+    /* The wrap-safe difference of two 16-bit latches, then its distance from a whole turn. */
+    int32_t r = (int16_t)(uint16_t)(latch - before) % n;
+    r = r < 0 ? -r : r;
+    const int32_t off = 2 * r < n ? r : n - r;
+    return off > config->drive_index_tolerance ? MONITOR_FAULT_COUNT : 0u;
 }
 
 uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config,
@@ -471,7 +470,10 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
         faults |= stuck_check(m, config, est, armed, slot);
     } else {
         if (slot - MONITOR_SLOT_COUNT < 3u) {
-            faults |= drive_count_check(m, config, 2u * (slot - MONITOR_SLOT_COUNT));
+            const unsigned k = 2u * (slot - MONITOR_SLOT_COUNT);
+            if ((m->drive_pulsed & (1u << k)) != 0u) {
+                faults |= drive_count_check(m, config, k);
+            }
         }
         faults |= stall_check(m, config, est, armed, torque_nm, ref, slot - MONITOR_SLOT_STALL);
     }
