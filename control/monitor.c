@@ -132,6 +132,12 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
         l->reversal_max_counts[k] =
             (int32_t)(config->max_accel_counts_s2[k] * dt_s * dt_s + config->delta_margin_counts);
     }
+    /* A move of m whole counts is over a tolerance t where m > floor(t) (t >= 0): the
+     * step compares integers. */
+    const float tol = config->index_tolerance_counts;
+    l->index_tolerance_counts = tol < 0.0f                           ? -1
+                                : tol >= 0.0f && tol < 1073741824.0f ? (int32_t)tol
+                                                                     : INT32_MAX;
     l->stuck_steps = steps_of(config->stuck_time_s, dt_s);
     l->stall_steps = steps_of(config->stall_time_s, dt_s);
     l->residual_steps = steps_of(config->residual_time_s, dt_s);
@@ -148,9 +154,8 @@ static void make_limits(struct monitor_limits *l, const struct monitor_config *c
  * both offsets are in [0, n), so it moved by min(|d|, n - |d|) counts
  * around the turn. all_homed follows the homed flags.
  */
-static uint32_t index_pulse(struct monitor *m, const struct monitor_config *config,
-                            const struct estimator_config *est_config, const struct estimator *est,
-                            unsigned i)
+static uint32_t index_pulse(struct monitor *m, const struct estimator_config *est_config,
+                            const struct estimator *est, unsigned i)
 {
     struct monitor_index *x = &m->index[i];
     const int32_t offset = est->steer_offset_counts[i];
@@ -161,7 +166,7 @@ static uint32_t index_pulse(struct monitor *m, const struct monitor_config *conf
         const int32_t d =
             offset > x->offset_counts ? offset - x->offset_counts : x->offset_counts - offset;
         const int32_t moved = d < n - d ? d : n - d;
-        if ((float)moved > config->index_tolerance_counts) {
+        if (moved > m->limits.index_tolerance_counts) {
             faults |= MONITOR_FAULT_INDEX;
         }
         x->seen = true;
@@ -219,31 +224,30 @@ static uint32_t index_watch(struct monitor_index *x, const struct monitor_config
  * difference of two 16-bit latches is right within 2^15 counts (8 turns of
  * 4096; the fastest motor, 1.5 times its no-load speed, turns 1.6 in a round
  * at 1 kHz, 3.2 at 500 Hz) and taken modulo a turn, so the pulses of a round
- * may be any number.
+ * may be any number. Called in the slot only when the drive had a pulse since
+ * its last check (drive_pulsed); out of line, as it is rare: 4 to 6
+ * instructions less in the worst steps (docs/step-cost.md).
  */
-static uint32_t drive_count_check(struct monitor *m, const struct monitor_config *config,
-                                  unsigned k)
+static __attribute__((noinline)) uint32_t
+drive_count_check(struct monitor *m, const struct monitor_config *config, unsigned k)
 {
     const uint8_t bit = (uint8_t)(1u << k);
-    if ((m->drive_pulsed & bit) == 0u) {
-        return 0u;
-    }
     m->drive_pulsed &= (uint8_t)~bit;
+    /* The latch this check compares with becomes the next check's. */
     const uint16_t latch = m->drive_latch[k];
-    uint32_t faults = 0u;
-    const int32_t n = config->drive_index_counts;
-    if ((m->drive_index_seen & bit) != 0u && n > 0) {
-        /* The wrap-safe difference of two 16-bit latches, then its distance from a whole turn. */
-        int32_t r = (int16_t)(uint16_t)(latch - m->drive_index_count[k]) % n;
-        r = r < 0 ? -r : r;
-        const int32_t off = 2 * r < n ? r : n - r;
-        if (off > config->drive_index_tolerance) {
-            faults |= MONITOR_FAULT_COUNT;
-        }
-    }
+    const uint16_t before = m->drive_index_count[k];
+    const bool had_one = (m->drive_index_seen & bit) != 0u;
     m->drive_index_count[k] = latch;
     m->drive_index_seen |= bit;
-    return faults;
+    const int32_t n = config->drive_index_counts;
+    if (!had_one || n <= 0) {
+        return 0u;
+    }
+    /* The wrap-safe difference of two 16-bit latches, then its distance from a whole turn. */
+    int32_t r = (int16_t)(uint16_t)(latch - before) % n;
+    r = r < 0 ? -r : r;
+    const int32_t off = 2 * r < n ? r : n - r;
+    return off > config->drive_index_tolerance ? MONITOR_FAULT_COUNT : 0u;
 }
 
 uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config,
@@ -299,7 +303,7 @@ uint32_t monitor_estimate(struct monitor *m, const struct monitor_config *config
     if ((index_flags & 0x2au) != 0u) {
         for (unsigned i = 0; i < 3; i++) {
             if ((index_flags & (1u << (2u * i + 1u))) != 0u) {
-                faults |= index_pulse(m, config, est_config, est, i);
+                faults |= index_pulse(m, est_config, est, i);
             }
         }
     }
@@ -466,7 +470,10 @@ uint32_t monitor_outputs(struct monitor *m, const struct monitor_config *config,
         faults |= stuck_check(m, config, est, armed, slot);
     } else {
         if (slot - MONITOR_SLOT_COUNT < 3u) {
-            faults |= drive_count_check(m, config, 2u * (slot - MONITOR_SLOT_COUNT));
+            const unsigned k = 2u * (slot - MONITOR_SLOT_COUNT);
+            if ((m->drive_pulsed & (1u << k)) != 0u) {
+                faults |= drive_count_check(m, config, k);
+            }
         }
         faults |= stall_check(m, config, est, armed, torque_nm, ref, slot - MONITOR_SLOT_STALL);
     }
