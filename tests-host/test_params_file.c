@@ -54,12 +54,16 @@ static void every_key_sets_its_field(void **state)
 {
     (void)state;
     for (size_t k = 0; params_file_key(k) != NULL; k++) {
-        char text[128];
+        char text[192];
         /* 0.02 is physical for every field (p = 0.02 <= d = 0.025, d = 0.02 >= p), 1000 for counts.
          */
         const bool counts = strcmp(params_file_key(k), "counts_per_motor_rev") == 0;
         const float value = counts ? 1000.0f : 0.02f;
-        snprintf(text, sizeof(text), "  %s = %g   # set one\n", params_file_key(k), (double)value);
+        /* A new wheel comes with its inertias (a thin disc of 0.5 kg, 0.025 m). */
+        const bool wheel =
+            strcmp(params_file_key(k), "r") == 0 || strcmp(params_file_key(k), "m_wheel") == 0;
+        snprintf(text, sizeof(text), "  %s = %g   # set one\n%s", params_file_key(k), (double)value,
+                 wheel ? "I_wheel_axle = 1.5625e-4\nI_wheel_z = 7.8125e-5\n" : "");
         struct params_set params;
         char err[256];
         if (read_str(text, &params, err) != 0) {
@@ -105,6 +109,16 @@ static void errors_name_the_line(void **state)
         {"duty_max = 1\n", "t.params:1: 'duty_max': out of range"},
         {"drive_coulomb = -0.1\n", "t.params:1: 'drive_coulomb': out of range"},
         {"m_platform = 1e39\n", "t.params:1: 'm_platform' needs a finite number"},
+        {"I_wheel_axle = 1e-4\nI_wheel_z = 5e-5\nr = 40\n",
+         "t.params:3: 'r': 40 m is not plausible (at most 0.5 m, docs/params.md)"},
+        {"m_platform = 5000\n",
+         "t.params:1: 'm_platform': 5000 kg is not plausible (at most 1000 kg"},
+        {"# heavier wheels\nm_wheel = 1\n",
+         "t.params:2: 'm_wheel' set without 'I_wheel_axle' and 'I_wheel_z' (a uniform disc of "
+         "this mass and radius: I_wheel_axle = m r^2/2 = 0.0003125, I_wheel_z = m r^2/4 = "
+         "0.0001563)"},
+        {"r = 0.03\nI_wheel_axle = 2e-4\n", "t.params:1: 'r' set without 'I_wheel_z'"},
+        {"r = 0.03\nI_wheel_z = 1e-4\n", "t.params:1: 'r' set without 'I_wheel_axle'"},
     };
     for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
         struct params_set params, defaults;
@@ -140,8 +154,8 @@ static void crlf_and_missing_final_newline_are_accepted(void **state)
     (void)state;
     struct params_set params;
     char err[256];
-    assert_int_equal(read_str("r = 0.03\r\nd = 0.04", &params, err), 0);
-    assert_float_equal(params.robot.r_m, 0.03f, 0.0f);
+    assert_int_equal(read_str("h = 0.03\r\nd = 0.04", &params, err), 0);
+    assert_float_equal(params.robot.h_m, 0.03f, 0.0f);
     assert_float_equal(params.robot.d_m, 0.04f, 0.0f);
 }
 

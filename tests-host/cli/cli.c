@@ -22,7 +22,7 @@ bool cli_load_model(const char *path, bool wheel_dynamics, struct params_set *pa
 {
     params_file_defaults(params);
     if (path != NULL) {
-        char err[256];
+        char err[512];
         if (params_file_load(path, params, err, sizeof(err)) != 0) {
             cli_error("%s", err);
             return false;
@@ -66,6 +66,19 @@ bool cli_parse_list(const char *text, float *values, int n)
     }
     for (int i = 0; i < n; i++) {
         if (!textio_parse_float(fields[i], &values[i])) {
+            return false;
+        }
+    }
+    return true;
+}
+
+bool cli_parse_initial_phi(const char *text, float deg[3])
+{
+    if (!cli_parse_list(text, deg, 3)) {
+        return false;
+    }
+    for (int k = 0; k < 3; k++) {
+        if (!(deg[k] >= -360.0f && deg[k] <= 360.0f)) {
             return false;
         }
     }

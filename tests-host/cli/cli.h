@@ -32,6 +32,12 @@ bool cli_parse_model(const char *text, bool *wheel_dynamics);
 /** Parse exactly @p n comma-separated finite numbers. */
 bool cli_parse_list(const char *text, float *values, int n);
 
+/**
+ * Parse --initial-phi's three steering angles, degrees, each in [-360, 360]
+ * (a turn either way covers every start). @return false otherwise.
+ */
+bool cli_parse_initial_phi(const char *text, float deg[3]);
+
 /** Parse one finite number. */
 bool cli_parse_number(const char *text, float *value);
 

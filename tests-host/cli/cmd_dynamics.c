@@ -3,6 +3,7 @@
  * I_uu, h, T, the nine joint rates and the four driven joint torques, all from
  * the same float code as the firmware.
  */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -17,7 +18,7 @@
 static const char *const in_columns[NIN] = {"phi1", "phi2", "phi3", "vx", "vy",
                                             "w",    "dvx",  "dvy",  "dw"};
 
-static const char out_header[] =
+static const char out_header[] = /* NOUT columns */
     "I11,I12,I13,I21,I22,I23,I31,I32,I33,h1,h2,h3,T1,T2,T3,"
     "eta_dot1,theta_dot1,phi_dot1,eta_dot2,theta_dot2,phi_dot2,eta_dot3,theta_dot3,phi_dot3,"
     "tau_drive1,tau_steer1,tau_drive2,tau_steer2";
@@ -41,13 +42,18 @@ static bool check_header(char *line, long line_no)
     return true;
 }
 
-/* One CSV field: 9 significant digits round-trip a float; -0 prints as 0. */
-static void print_field(float value, char sep)
-{
-    printf("%.9g%c", (double)(value + 0.0f), sep);
-}
+/*
+ * The inputs the tool takes (README.md): angles within fmath_sincosf()'s
+ * accurate domain, speeds and accelerations a hundred times beyond any the
+ * robot reaches. Inside them every output of a robot file's parameters is
+ * finite; each row is checked for that as well (a separate test).
+ */
+static const float in_max[NIN] = {1e5f, 1e5f, 1e5f, 100.0f, 100.0f, 100.0f, 1e4f, 1e4f, 1e4f};
 
-static void evaluate_row(const struct robot_model *model, const float in[NIN])
+#define NOUT 28
+
+/* The output columns of one row, in out_header's order. */
+static void evaluate_row(const struct robot_model *model, const float in[NIN], float out[NOUT])
 {
     struct kin_trig trig;
     float rates[ROBOT_NCHAIN][3];
@@ -67,24 +73,45 @@ static void evaluate_row(const struct robot_model *model, const float in[NIN])
     if (distribution_build(&jac, &map)) {
         distribution_apply(&map, t, 0.0f, tau);
     }
+    int n = 0;
     for (int a = 0; a < 3; a++) {
         for (int b = 0; b < 3; b++) {
-            print_field(terms.i_uu[a][b], ',');
+            out[n++] = terms.i_uu[a][b];
         }
     }
     for (int a = 0; a < 3; a++) {
-        print_field(terms.h[a], ',');
+        out[n++] = terms.h[a];
     }
     for (int a = 0; a < 3; a++) {
-        print_field(t[a], ',');
+        out[n++] = t[a];
     }
     for (int i = 0; i < ROBOT_NCHAIN; i++) {
         for (int j = 0; j < 3; j++) {
-            print_field(rates[i][j], ',');
+            out[n++] = rates[i][j];
         }
     }
     for (int m = 0; m < DISTRIBUTION_NMOTOR; m++) {
-        print_field(tau[m], m + 1 < DISTRIBUTION_NMOTOR ? ',' : '\n');
+        out[n++] = tau[m];
+    }
+}
+
+/* The name of output column @p k (out_header's k-th field) into @p name. */
+static void out_column(size_t k, char *name, size_t size)
+{
+    const char *c = out_header;
+    for (size_t i = 0; i < k; i++) {
+        c = strchr(c, ',') + 1;
+    }
+    const char *end = strchr(c, ',');
+    const size_t len = end != NULL ? (size_t)(end - c) : strlen(c);
+    snprintf(name, size, "%.*s", (int)len, c);
+}
+
+/* One CSV row: 9 significant digits round-trip a float; -0 prints as 0. */
+static void print_row(const float out[NOUT])
+{
+    for (size_t k = 0; k < NOUT; k++) {
+        printf("%.9g%c", (double)(out[k] + 0.0f), k + 1 < NOUT ? ',' : '\n');
     }
 }
 
@@ -153,8 +180,24 @@ int cmd_dynamics(int argc, char **argv)
                           k + 1, in_columns[k], textio_trim(fields[k]));
                 return CLI_BAD_INPUT;
             }
+            if (!(in[k] >= -in_max[k] && in[k] <= in_max[k])) {
+                cli_error("<stdin>:%ld: column %zu (%s): %g is outside [-%g, %g]", line_no, k + 1,
+                          in_columns[k], (double)in[k], (double)in_max[k], (double)in_max[k]);
+                return CLI_BAD_INPUT;
+            }
         }
-        evaluate_row(&model, in);
+        float out[NOUT];
+        evaluate_row(&model, in, out);
+        for (size_t k = 0; k < NOUT; k++) {
+            if (!isfinite(out[k])) {
+                char name[16];
+                out_column(k, name, sizeof(name));
+                cli_error("<stdin>:%ld: %s is not finite (%g) for this state and robot", line_no,
+                          name, (double)out[k]);
+                return CLI_BAD_INPUT;
+            }
+        }
+        print_row(out);
     }
     if (!have_header) {
         cli_error("<stdin>:%ld: no header line (expected phi1,phi2,phi3,vx,vy,w,dvx,dvy,dw)",

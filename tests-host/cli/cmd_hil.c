@@ -43,7 +43,7 @@ int cmd_hil(int argc, char **argv)
     const char *out_path = NULL, *csv_path = NULL;
     struct hil_target target;
     hil_target_default(&target);
-    bool icount = true, have_trajectory = false, home_given = false;
+    bool icount = true, have_trajectory = false, have_path = false, home_given = false;
     bool samples = false;      /* --emulate in HIL mode: HIL_START and samples over USART3 */
     uint32_t race_insns = 40u; /* estop-race: instructions into hal_motors_write */
     long enable_hold_us = -1;  /* the driver board's monostable; -1: the model's 1.5 ms */
@@ -74,6 +74,7 @@ int cmd_hil(int argc, char **argv)
             }
             opt.trajectory = strcmp(v, "circle") == 0 ? TRAJECTORY_CIRCLE : TRAJECTORY_ELLIPSE;
             have_trajectory = true;
+            have_path = true;
         } else if (strcmp(o, "--duration") == 0) {
             if (!parse_seconds(v, 0.001f, 3600.0f, &opt.duration_s)) {
                 return usage_error("--duration takes seconds in (0, 3600]");
@@ -90,8 +91,9 @@ int cmd_hil(int argc, char **argv)
             have_trajectory = true;
         } else if (strcmp(o, "--initial-phi") == 0) {
             float deg[3];
-            if (!cli_parse_list(v, deg, 3)) {
-                return usage_error("--initial-phi takes three angles in degrees, D1,D2,D3");
+            if (!cli_parse_initial_phi(v, deg)) {
+                return usage_error(
+                    "--initial-phi takes three angles in degrees, D1,D2,D3, each in [-360, 360]");
             }
             for (int k = 0; k < 3; k++) {
                 opt.initial_phi_rad[k] = (double)deg[k] * 0.017453292519943295;
@@ -172,6 +174,9 @@ int cmd_hil(int argc, char **argv)
             cli_error("hil: unknown option '%.64s'", o);
             return CLI_BAD_INPUT;
         }
+    }
+    if (have_path && opt.velocity_mode) {
+        return usage_error("give --trajectory or --velocity, not both");
     }
     const int boards = (target.qemu_elf != NULL) + (target.device != NULL) + (emulate_elf != NULL);
     if (boards != 1) {

@@ -7,6 +7,7 @@
  * The controller against the simulated robot from rest (steering homed):
  * the exact plant or the MuJoCo plant (docs/mujoco.md).
  */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -38,7 +39,7 @@ int cmd_sim(int argc, char **argv)
     sim_options_default(&opt);
     const char *params_path = NULL;
     const char *out_path = NULL;
-    bool have_trajectory = false;
+    bool have_trajectory = false, have_path = false;
     float mass_scale = 1.0f;
     for (int i = 0; i < argc; i++) {
         const char *o = argv[i];
@@ -58,6 +59,7 @@ int cmd_sim(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
             have_trajectory = true;
+            have_path = true;
         } else if (strcmp(o, "--duration") == 0) {
             if (!cli_parse_number(v, &opt.duration_s) || opt.duration_s <= 0.0f ||
                 opt.duration_s > 3600.0f) {
@@ -85,8 +87,10 @@ int cmd_sim(int argc, char **argv)
             have_trajectory = true;
         } else if (strcmp(o, "--initial-phi") == 0) {
             float deg[3];
-            if (!cli_parse_list(v, deg, 3)) {
-                cli_error("sim: --initial-phi takes three angles in degrees, D1,D2,D3: '%.64s'", v);
+            if (!cli_parse_initial_phi(v, deg)) {
+                cli_error("sim: --initial-phi takes three angles in degrees, D1,D2,D3, each in "
+                          "[-360, 360]: '%.64s'",
+                          v);
                 return CLI_BAD_INPUT;
             }
             for (int k = 0; k < 3; k++) {
@@ -173,8 +177,13 @@ int cmd_sim(int argc, char **argv)
         cli_error("sim: --trajectory circle|ellipse or --velocity VX,VY,W is required");
         return CLI_BAD_INPUT;
     }
+    if (have_path && opt.velocity_mode) {
+        cli_error("sim: give --trajectory or --velocity, not both (a run follows a path or a "
+                  "velocity setpoint)");
+        return CLI_BAD_INPUT;
+    }
     if (params_path != NULL) {
-        char err[256];
+        char err[512];
         if (params_file_load(params_path, &opt.plant, err, sizeof(err)) != 0) {
             cli_error("%s", err);
             return CLI_BAD_INPUT;
@@ -202,6 +211,19 @@ int cmd_sim(int argc, char **argv)
                           (double)opt.velocity[0], (double)opt.velocity[1], (double)opt.velocity[2],
                           names[motor], (double)rate, (double)limit);
                 return CLI_BAD_INPUT;
+            }
+            static const char *const axes[] = {"vx", "vy", "w"};
+            static const char *const units[] = {"m/s", "m/s", "rad/s"};
+            for (int a = 0; a < 3 && check == CTL_CHECK_BAD_VALUE; a++) {
+                const float vmax = config.velocity_limits.vel_max[a];
+                if (!(fabsf(opt.velocity[a]) <= vmax)) {
+                    cli_error("sim: --velocity %g,%g,%g refused: BAD_FIELD (%s = %g %s, its limit "
+                              "+-%g %s)",
+                              (double)opt.velocity[0], (double)opt.velocity[1],
+                              (double)opt.velocity[2], axes[a], (double)opt.velocity[a], units[a],
+                              (double)vmax, units[a]);
+                    return CLI_BAD_INPUT;
+                }
             }
             if (check != CTL_CHECK_OK) {
                 cli_error("sim: --velocity %g,%g,%g refused: BAD_FIELD (beyond the per-axis "

@@ -27,11 +27,38 @@ void hil_link_init(struct hil_link *link)
     proto_parser_init(&link->parser);
 }
 
+/*
+ * QEMU runs whatever it is given and dumps its registers on a file that is
+ * not a program: check that @p elf is a 32-bit little-endian ARM executable
+ * first (e_ident, e_type, e_machine), else say why in link->error.
+ */
+static bool arm_elf(struct hil_link *link, const char *elf)
+{
+    FILE *f = fopen(elf, "rb");
+    if (f == NULL) {
+        snprintf(link->error, sizeof(link->error), "%s: cannot read the firmware image", elf);
+        return false;
+    }
+    unsigned char h[20];
+    const size_t n = fread(h, 1, sizeof(h), f);
+    fclose(f);
+    if (n < sizeof(h) || memcmp(h, "\177ELF", 4) != 0) {
+        snprintf(link->error, sizeof(link->error), "%s: not an ELF file (the firmware image)", elf);
+        return false;
+    }
+    /* EI_CLASS 1: 32-bit; EI_DATA 1: little-endian; e_type 2: executable; e_machine 40: ARM. */
+    if (h[4] != 1u || h[5] != 1u || h[16] != 2u || h[17] != 0u || h[18] != 40u || h[19] != 0u) {
+        snprintf(link->error, sizeof(link->error),
+                 "%s: an ELF file, but not a 32-bit ARM executable (the firmware image)", elf);
+        return false;
+    }
+    return true;
+}
+
 int hil_link_open_qemu(struct hil_link *link, const char *elf, bool icount)
 {
     hil_link_init(link);
-    if (access(elf, R_OK) != 0) {
-        snprintf(link->error, sizeof(link->error), "%s: cannot read the firmware image", elf);
+    if (!arm_elf(link, elf)) {
         return -1;
     }
     int to_board[2], from_board[2];

@@ -72,6 +72,15 @@ printf '%s\n0,0,0,0,,0,0,0,0\n' "$header" >"$tmp/in"
 expect_bad "dynamics empty field" "<stdin>:2: column 5 (vy)" "$bin" dynamics <"$tmp/in"
 printf '%s\n0,0,0,0,0,0,0,0,1e40\n' "$header" >"$tmp/in"
 expect_bad "dynamics beyond float" "<stdin>:2: column 9 (dw)" "$bin" dynamics <"$tmp/in"
+# Inputs beyond the documented range, and results that are not finite, name the row.
+printf '%s\n1,1,1,1e20,0,0,0,0,0\n' "$header" >"$tmp/in"
+expect_bad "dynamics speed beyond range" "<stdin>:2: column 4 (vx): 1e+20 is outside \[-100, 100\]" "$bin" dynamics <"$tmp/in"
+printf '%s\n0,0,0,0,0,0,0,0,0\n0,0,100001,0,0,0,0,0,0\n' "$header" >"$tmp/in"
+expect_bad "dynamics angle beyond range" "<stdin>:3: column 3 (phi3): 100001 is outside \[-100000, 100000\]" "$bin" dynamics <"$tmp/in"
+printf '%s\n1e5,-1e5,1e5,100,-100,100,1e4,-1e4,1e4\n' "$header" >"$tmp/in"
+verdict "dynamics at the range's corner: finite" sh -c "\"\$0\" dynamics <\"\$1\" | awk -F, 'NR == 2 && NF == 28 { for (i = 1; i <= NF; i++) if (\$i !~ /^-?[0-9.e+-]+\$/) exit 1; n++ } END { exit n != 1 }'" "$bin" "$tmp/in"
+printf 'r = 1e-30\nI_wheel_axle = 1e-4\nI_wheel_z = 1e-4\n' >"$tmp/tiny.params"
+expect_bad "dynamics result not finite" "<stdin>:2: I11 is not finite (inf)" "$bin" dynamics --params "$tmp/tiny.params" <"$tmp/in"
 { printf '%s\n' "$header"; head -c 3000 /dev/zero | tr '\0' '1'; printf '\n'; } >"$tmp/in"
 expect_bad "dynamics long line" "<stdin>:2: line too long" "$bin" dynamics <"$tmp/in"
 { printf '%s\n' "$header"; printf '0,0,0\0000,0,0,0,0,0\n'; } >"$tmp/in"
@@ -80,6 +89,24 @@ head -c 4096 /dev/urandom >"$tmp/in"
 expect_bad "dynamics random bytes" "<stdin>:" "$bin" dynamics <"$tmp/in"
 printf 'm_wheel = 0.5\nm_link = -1\n' >"$tmp/bad.params"
 expect_bad "dynamics bad params" "$tmp/bad.params:2: 'm_link': value must not be negative" "$bin" dynamics --params "$tmp/bad.params" </dev/null
+# Implausible robots and a new wheel without its inertias (docs/params.md).
+printf 'I_wheel_axle = 1e-4\nI_wheel_z = 5e-5\nr = 40\n' >"$tmp/big.params"
+expect_bad "sim wheel of 40 m" "$tmp/big.params:3: 'r': 40 m is not plausible (at most 0.5 m" \
+    "$bin" sim --trajectory circle --duration 0.1 --params "$tmp/big.params"
+printf 'm_platform = 1001\n' >"$tmp/big.params"
+expect_bad "dynamics platform over 1000 kg" "$tmp/big.params:1: 'm_platform': 1001 kg is not plausible (at most 1000 kg" \
+    "$bin" dynamics --params "$tmp/big.params" </dev/null
+printf '# heavier wheels\nm_wheel = 1\n' >"$tmp/wheel.params"
+expect_bad "new wheel mass without inertias" \
+    "$tmp/wheel.params:2: 'm_wheel' set without 'I_wheel_axle' and 'I_wheel_z' (a uniform disc of this mass and radius: I_wheel_axle = m r^2/2 = 0.0003125, I_wheel_z = m r^2/4 = 0.0001563)" \
+    "$bin" sim --trajectory circle --duration 0.1 --params "$tmp/wheel.params"
+printf 'r = 0.03\nI_wheel_axle = 2.25e-4\n' >"$tmp/wheel.params"
+expect_bad "new wheel radius without I_wheel_z" "$tmp/wheel.params:1: 'r' set without 'I_wheel_z' (" \
+    "$bin" dynamics --params "$tmp/wheel.params" </dev/null
+printf 'r = 0.03\nI_wheel_axle = 2.25e-4\nI_wheel_z = 1.125e-4\n' >"$tmp/wheel.params"
+printf '%s\n0,0,0,0,0,0,0,0,0\n' "$header" >"$tmp/in"
+verdict "new wheel with its inertias accepted" sh -c "\"\$0\" dynamics --params \"\$1\" <\"\$2\" >/dev/null" \
+    "$bin" "$tmp/wheel.params" "$tmp/in"
 expect_bad "dynamics missing params" "cannot open" "$bin" dynamics --params "$tmp/none.params" </dev/null
 expect_bad "dynamics bad model" "--model takes full or platform" "$bin" dynamics --model half </dev/null
 expect_bad "dynamics unknown option" "unknown or incomplete option '--fast'" "$bin" dynamics --fast </dev/null
@@ -96,7 +123,31 @@ expect_bad "sim bad velocity" "--velocity takes VX,VY,W" "$bin" sim --velocity 1
 # Checked as a vector against each motor's speed limit, as the board does.
 expect_bad "sim velocity over a motor's speed" "refused: OVER_SPEED (motor drive1 at 55.0 rad/s, its limit 43.4 rad/s)" \
     "$bin" sim --velocity 1,1,2
-expect_bad "sim velocity beyond an axis" "refused: BAD_FIELD" "$bin" sim --velocity 0,1.5,0
+expect_bad "sim velocity beyond an axis" "refused: BAD_FIELD (vy = 1.5 m/s, its limit +-1 m/s)" \
+    "$bin" sim --velocity 0,1.5,0
+expect_bad "sim velocity just over vx" "refused: BAD_FIELD (vx = 1.01 m/s, its limit +-1 m/s)" \
+    "$bin" sim --velocity 1.01,0,0 --duration 1
+expect_bad "sim turn over w" "refused: BAD_FIELD (w = 2.5 rad/s, its limit +-2 rad/s)" \
+    "$bin" sim --velocity 0,0,2.5 --duration 1
+expect_bad "sim trajectory and velocity" "give --trajectory or --velocity, not both" \
+    "$bin" sim --trajectory circle --velocity 0,0,1
+expect_bad "sim velocity and trajectory" "give --trajectory or --velocity, not both" \
+    "$bin" sim --velocity 0,0,1 --trajectory circle
+expect_bad "hil trajectory and velocity" "give --trajectory or --velocity, not both" \
+    "$bin" hil --qemu /nonexistent.elf --trajectory circle --velocity 0,0,1 --out "$tmp/x.oclog"
+expect_bad "sim initial phi beyond a turn" "--initial-phi takes three angles in degrees, D1,D2,D3, each in \[-360, 360\]" \
+    "$bin" sim --trajectory circle --home yes --initial-phi 1e30,0,0
+expect_bad "sim initial phi just beyond" "each in \[-360, 360\]" \
+    "$bin" sim --trajectory circle --home yes --initial-phi 0,-360.5,0
+expect_bad "hil initial phi beyond a turn" "each in \[-360, 360\]" \
+    "$bin" hil --qemu /nonexistent.elf --trajectory circle --initial-phi 1e30,0,0 --out "$tmp/x.oclog"
+# A file that is not the firmware image is refused before QEMU gets it.
+printf 'not a program\n' >"$tmp/notelf"
+expect_bad "info --qemu not an ELF" "$tmp/notelf: not an ELF file" "$bin" info --qemu "$tmp/notelf"
+expect_bad "info --qemu a host ELF" "an ELF file, but not a 32-bit ARM executable" "$bin" info --qemu "$bin"
+expect_bad "info --emulate not an ELF" "$tmp/notelf: not an ELF file" "$bin" info --emulate "$tmp/notelf"
+expect_bad "hil --qemu not an ELF" "$tmp/notelf: not an ELF file" "$bin" hil --qemu "$tmp/notelf" \
+    --trajectory circle --out "$tmp/x.oclog"
 expect_bad "sim csv write error" "error writing '/dev/full'" "$bin" sim --trajectory circle \
     --duration 0.1 --out /dev/full
 expect_bad "sim bad trajectory" "--trajectory takes circle or ellipse" "$bin" sim --trajectory square
