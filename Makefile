@@ -84,6 +84,7 @@ MUJOCO_SRC := $(wildcard tests-host/mujoco/*.c)
 # layout as absolute symbols, turned into $(EMU_LAYOUT) for the probe (cli/hil_emu.c).
 F407EMU_SRC := $(filter-out %/target_layout.c %/chip_stub.c,$(wildcard tests-host/f407emu/*.c))
 EMU_LAYOUT  := $(BUILD)/gen/target_layout.h
+VERSION_H   := $(BUILD)/gen/version.h
 
 # One host test executable per module: tests-host/test_<module>.c.
 TEST_SRC  := $(wildcard tests-host/test_*.c)
@@ -137,6 +138,15 @@ $(EMU_LAYOUT): $(TGTDIR)/obj/tests-host/f407emu/target_layout.o
 	    printf "#define %s 0x%su\n", toupper($$3), $$1 }'; } > $@.tmp
 	$(Q)mv $@.tmp $@
 $(call host_obj,tests-host/cli/hil_emu.c) $(call test_obj,tests-host/cli/hil_emu.c): $(EMU_LAYOUT)
+
+# The commit the host tool is built from, for omnicaster --version; rewritten
+# only when it changes, so main.c rebuilds then and only then.
+$(VERSION_H): FORCE
+	@mkdir -p $(dir $@)
+	$(Q)v=$$(git describe --always --dirty 2>/dev/null || echo unknown); \
+	  printf '#define OMNICASTER_GIT "%s"\n' "$$v" > $@.tmp; \
+	  if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
+$(call host_obj,tests-host/cli/main.c) $(call test_obj,tests-host/cli/main.c): $(VERSION_H)
 
 # Each test links its module, what that module needs under it and the fakes it
 # uses, nothing more (a missing piece is a link error naming it). What each

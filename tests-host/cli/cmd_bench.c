@@ -120,8 +120,7 @@ int cmd_bench(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error("bench: unknown or incomplete option '%.64s' "
-                      "(usage: omnicaster bench [--params FILE] [--seconds S])",
+            cli_error("bench: unknown or incomplete option '%.64s' (omnicaster bench --help)",
                       argv[i]);
             return CLI_BAD_INPUT;
         }

@@ -78,10 +78,8 @@ static int parse(int argc, char **argv, struct collide_options *o)
         } else if (strcmp(opt, "--params") == 0) {
             o->params_path = val;
         } else {
-            cli_error("collide: bad option or value '%.64s %.64s' (usage: omnicaster collide "
-                      "--normal DEG [--speed V in (0, 5]] [--restitution E in [0, 1]] "
-                      "[--phi D1,D2,D3] [--gravity G in [1, 10000]] [--params FILE])",
-                      opt, val);
+            cli_error("collide: bad option or value '%.64s %.64s' (omnicaster collide --help)", opt,
+                      val);
             return -1;
         }
     }

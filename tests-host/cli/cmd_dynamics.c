@@ -128,8 +128,7 @@ int cmd_dynamics(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error("dynamics: unknown or incomplete option '%.64s' "
-                      "(usage: omnicaster dynamics [--params FILE] [--model full|platform])",
+            cli_error("dynamics: unknown or incomplete option '%.64s' (omnicaster dynamics --help)",
                       argv[i]);
             return CLI_BAD_INPUT;
         }

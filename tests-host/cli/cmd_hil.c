@@ -1,9 +1,5 @@
 /*
- * omnicaster hil (--qemu ELF | --emulate ELF | --device DEV [--baud N])
- *                --trajectory circle|ellipse [--duration S] [--period S] [--stop-at S]
- *                [--inject KIND@S] [--lsi-hz N] [--host-latency-ms N]
- *                [--command-timeout-ms N] [--icount yes|no] [--plant exact|mujoco]
- *                [--csv FILE] --out LOG
+ * omnicaster hil: its options and usage text are in commands.c.
  * The simulated robot against the firmware: QEMU's netduinoplus2 board or a
  * real board in its hardware-in-the-loop mode, in lockstep over the link
  * (docs/pil.md); or the F407 image itself in the register-level emulator,
@@ -25,9 +21,7 @@
 
 static int usage_error(const char *what)
 {
-    cli_error("hil: %s (usage: hil --qemu ELF|--emulate ELF|--device DEV --trajectory "
-              "circle|ellipse|--velocity VX,VY,W --out LOG)",
-              what);
+    cli_error("hil: %s (omnicaster hil --help)", what);
     return CLI_BAD_INPUT;
 }
 
@@ -171,7 +165,7 @@ int cmd_hil(int argc, char **argv)
         } else if (strcmp(o, "--out") == 0) {
             out_path = v;
         } else {
-            cli_error("hil: unknown option '%.64s'", o);
+            cli_error("hil: unknown option '%.64s' (omnicaster hil --help)", o);
             return CLI_BAD_INPUT;
         }
     }

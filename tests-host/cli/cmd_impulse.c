@@ -54,9 +54,7 @@ int cmd_impulse(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error("impulse: unknown option '%.64s' (usage: omnicaster impulse --phi D1,D2,D3 "
-                      "[--restitution E] [--speed V] [--params FILE] [--model full|platform])",
-                      opt);
+            cli_error("impulse: unknown option '%.64s' (omnicaster impulse --help)", opt);
             return CLI_BAD_INPUT;
         }
     }

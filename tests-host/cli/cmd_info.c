@@ -151,7 +151,7 @@ int cmd_info(int argc, char **argv)
             clear_fault = strcmp(o, "--clear-fault") == 0 ? yes : clear_fault;
             status_too = strcmp(o, "--status") == 0 ? yes : status_too;
         } else {
-            cli_error("info: unknown option '%.64s'", o);
+            cli_error("info: unknown option '%.64s' (omnicaster info --help)", o);
             return CLI_BAD_INPUT;
         }
     }

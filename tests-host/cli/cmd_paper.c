@@ -887,9 +887,7 @@ int cmd_paper(int argc, char **argv)
             }
             run.jobs = (int)jobs;
         } else {
-            cli_error("paper: unknown option '%.64s' (usage: omnicaster paper --out DIR "
-                      "[--resolution full|quick] [--params FILE] [--jobs N])",
-                      opt);
+            cli_error("paper: unknown option '%.64s' (omnicaster paper --help)", opt);
             return CLI_BAD_INPUT;
         }
     }

@@ -40,7 +40,7 @@ int cmd_record(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error("record: unknown option '%.64s'", o);
+            cli_error("record: unknown option '%.64s' (omnicaster record --help)", o);
             return CLI_BAD_INPUT;
         }
     }

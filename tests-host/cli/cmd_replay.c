@@ -17,14 +17,14 @@ int cmd_replay(int argc, char **argv)
         if (strcmp(argv[i], "--check") == 0) {
             check = true;
         } else if (argv[i][0] == '-' || path != NULL) {
-            cli_error("replay: unexpected '%.64s' (usage: replay LOG [--check])", argv[i]);
+            cli_error("replay: unexpected '%.64s' (omnicaster replay --help)", argv[i]);
             return CLI_BAD_INPUT;
         } else {
             path = argv[i];
         }
     }
     if (path == NULL) {
-        cli_error("replay: no log given (usage: replay LOG [--check])");
+        cli_error("replay: no log given (omnicaster replay --help)");
         return CLI_BAD_INPUT;
     }
     struct replay_result r;

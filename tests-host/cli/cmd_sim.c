@@ -1,9 +1,5 @@
 /*
- * omnicaster sim --trajectory circle|ellipse [--duration S] [--rate HZ]
- *                [--model full|platform] [--params FILE] [--out FILE.csv]
- *                [--mass-scale F] [--period S] [--stop-at S] [--home yes|no]
- *                [--initial-phi D1,D2,D3] [--velocity VX,VY,W] [--plant exact|mujoco]
- *                [--mujoco-step S] [--wheel-slip S[,WHEEL[,MU]]]
+ * omnicaster sim: its options and usage text are in commands.c.
  * The controller against the simulated robot from rest (steering homed):
  * the exact plant or the MuJoCo plant (docs/mujoco.md).
  */
@@ -164,12 +160,7 @@ int cmd_sim(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error("sim: unknown option '%.64s' (usage: omnicaster sim --trajectory "
-                      "circle|ellipse [--duration S] [--rate HZ] [--model full|platform] "
-                      "[--params FILE] [--out FILE.csv] [--mass-scale F] [--period S] [--stop-at "
-                      "S] [--home yes|no] [--plant exact|mujoco] [--mujoco-step S] [--wheel-slip "
-                      "S[,WHEEL[,MU]]])",
-                      o);
+            cli_error("sim: unknown option '%.64s' (omnicaster sim --help)", o);
             return CLI_BAD_INPUT;
         }
     }

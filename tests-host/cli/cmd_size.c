@@ -50,9 +50,7 @@ int cmd_size(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error("size: unknown option '%.64s' (usage: omnicaster size --trajectory "
-                      "circle|ellipse [--params FILE] [--model full|platform] [--period S])",
-                      opt);
+            cli_error("size: unknown option '%.64s' (omnicaster size --help)", opt);
             return CLI_BAD_INPUT;
         }
     }

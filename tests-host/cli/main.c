@@ -1,36 +1,27 @@
 /*
- * omnicaster: the host command line (README.md, SPEC section 6).
+ * omnicaster: the host command line (README.md, SPEC section 6). The
+ * subcommands and their usage texts are in commands.c.
  */
 #include <stdio.h>
 #include <string.h>
 
 #include "cli.h"
-
-static const struct {
-    const char *name;
-    int (*run)(int argc, char **argv);
-    const char *summary;
-} commands[] = {
-    {"dynamics", cmd_dynamics, "I_uu, h, T, joint rates and torques for CSV states on stdin"},
-    {"impulse", cmd_impulse, "collision impulse over 360 normal directions"},
-    {"collide", cmd_collide, "the MuJoCo robot into a wall against the impulse model"},
-    {"bench", cmd_bench, "closed form against the oracle, ns per evaluation"},
-    {"sim", cmd_sim, "the controller against the simulated robot"},
-    {"hil", cmd_hil, "the firmware (QEMU or a board) against the simulated robot, logged"},
-    {"record", cmd_record, "a board's telemetry stream into a log"},
-    {"info", cmd_info, "a board's identity and the fault record of a crashed boot"},
-    {"replay", cmd_replay, "a log through the host's control step, compared bit for bit"},
-    {"paper", cmd_paper, "the paper's section 5 figures (PNG, CSV) and DIR/index.md"},
-    {"size", cmd_size, "actuator sizing: torque, speed and power per driven joint"},
-};
+#include "commands.h"
+#include "oclog.h"
+#include "protocol.h"
+#include "version.h"
 
 static void usage(FILE *out)
 {
-    fputs("usage: omnicaster COMMAND [OPTIONS]\ncommands:\n", out);
-    for (size_t i = 0; i < sizeof(commands) / sizeof(commands[0]); i++) {
+    fputs("usage: omnicaster COMMAND [OPTIONS]   (omnicaster COMMAND --help: its options)\n"
+          "commands:\n",
+          out);
+    for (size_t i = 0; i < commands_n; i++) {
         fprintf(out, "  %-10s %s\n", commands[i].name, commands[i].summary);
     }
-    fputs("  help       this text\n", out);
+    fputs("  help       this text\n"
+          "  --version  the build's commit, link protocol and log format\n",
+          out);
 }
 
 int main(int argc, char **argv)
@@ -43,11 +34,22 @@ int main(int argc, char **argv)
         usage(stdout);
         return CLI_OK;
     }
-    for (size_t i = 0; i < sizeof(commands) / sizeof(commands[0]); i++) {
-        if (strcmp(argv[1], commands[i].name) == 0) {
-            return commands[i].run(argc - 2, argv + 2);
+    if (strcmp(argv[1], "--version") == 0) {
+        /* No release numbers: the commit it was built from is the version. */
+        printf("omnicaster git=%s protocol=%u log_format=%u\n", OMNICASTER_GIT,
+               (unsigned)PROTO_VERSION, (unsigned)OCLOG_VERSION);
+        return CLI_OK;
+    }
+    const struct command *command = commands_find(argv[1]);
+    if (command == NULL) {
+        cli_error("unknown command '%.64s' (try 'omnicaster help')", argv[1]);
+        return CLI_BAD_INPUT;
+    }
+    for (int i = 2; i < argc; i++) {
+        if (strcmp(argv[i], "--help") == 0) {
+            fputs(command->usage, stdout);
+            return CLI_OK;
         }
     }
-    cli_error("unknown command '%.64s' (try 'omnicaster help')", argv[1]);
-    return CLI_BAD_INPUT;
+    return command->run(argc - 2, argv + 2);
 }

@@ -54,6 +54,54 @@ else
     bad "bench last line: $last"
 fi
 
+# --- help: every command's usage names every option its parser compares against ---
+src=$(dirname "$0")/../cli
+commands=$("$bin" help | awk '/^  [a-z]/ && $1 != "help" { print $1 }')
+for c in $commands; do
+    "$bin" "$c" --help >"$tmp/help" 2>"$tmp/err"
+    rc=$?
+    if [ "$rc" -ne 0 ] || [ -s "$tmp/err" ] || [ "$(head -n 1 "$tmp/help" | cut -d ' ' -f 1-3)" != "usage: omnicaster $c" ]; then
+        bad "$c --help: exit $rc, stdout $(head -c 80 "$tmp/help"), stderr $(head -c 200 "$tmp/err")"
+        continue
+    fi
+    if [ ! -f "$src/cmd_$c.c" ]; then
+        bad "$c: no $src/cmd_$c.c"
+        continue
+    fi
+    # The parser's options: its strcmp() against "--..." literals, and the board options
+    # of hil_target_option() (--qemu where it is allowed).
+    grep -o 'strcmp([a-z_]*\(\[[a-z+0-9 ]*\]\)\{0,1\}, "--[a-z0-9-]*")' "$src/cmd_$c.c" |
+        grep -o -- '--[a-z0-9-]*' >"$tmp/opts"
+    if grep -q 'hil_target_option(.*, true)' "$src/cmd_$c.c"; then
+        printf -- '--qemu\n--device\n--baud\n' >>"$tmp/opts"
+    elif grep -q 'hil_target_option(' "$src/cmd_$c.c"; then
+        printf -- '--device\n--baud\n' >>"$tmp/opts"
+    fi
+    sort -u "$tmp/opts" -o "$tmp/opts"
+    missing=""
+    for o in $(cat "$tmp/opts"); do
+        grep -Eq -- "$o([^a-z0-9-]|\$)" "$tmp/help" || missing="$missing $o"
+    done
+    # And the other way: the usage names no option the parser does not know.
+    unknown=""
+    for o in $(grep -o -- '--[a-z][a-z0-9-]*' "$tmp/help" | sort -u); do
+        grep -qx -- "$o" "$tmp/opts" || unknown="$unknown $o"
+    done
+    if [ "$(wc -l <"$tmp/opts")" -eq 0 ] && [ "$c" != replay ]; then
+        bad "$c --help: no options found in $src/cmd_$c.c (the grep is stale)"
+    elif [ -n "$missing$unknown" ]; then
+        bad "$c --help: the usage lacks${missing:- nothing}; names unknown${unknown:- nothing}"
+    else
+        ok "$c --help: exit 0, the usage names its $(wc -l <"$tmp/opts") options"
+    fi
+done
+verdict "commands listed by help: $(echo $commands | wc -w), cmd_*.c files: $(ls "$src"/cmd_*.c | wc -l)" \
+    [ "$(echo $commands | wc -w)" -eq "$(ls "$src"/cmd_*.c | wc -l)" ]
+out=$("$bin" sim --velocity 9,9,9 --help 2>&1)
+verdict "sim --help among other options: the usage" [ "$(echo "$out" | head -c 21)" = "usage: omnicaster sim" ]
+out=$("$bin" --version 2>&1)
+verdict "--version: $out" sh -c 'echo "$1" | grep -Eq "^omnicaster git=([0-9a-f]{7,}|[^ ]+-g[0-9a-f]{7,}|unknown)(-dirty)? protocol=[0-9]+ log_format=[0-9]+$"' sh "$out"
+
 # --- bad input: exit 2, one line, saying where ---
 expect_bad "no command" "no command" "$bin"
 expect_bad "unknown command" "unknown command 'fly'" "$bin" fly
