@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "ctl.h"
 #include "params_file.h"
 #include "textio.h"
 
@@ -83,4 +84,20 @@ bool cli_parse_initial_phi(const char *text, float deg[3])
         }
     }
     return true;
+}
+
+const char *cli_mode_name(unsigned mode)
+{
+    static const char *const names[] = {
+        [CTL_MODE_IDLE] = "idle",
+        [CTL_MODE_HOLD] = "hold",
+        [CTL_MODE_TRAJECTORY] = "trajectory",
+        [CTL_MODE_VELOCITY] = "velocity",
+        [CTL_MODE_STOPPING] = "stopping",
+        [CTL_MODE_HOMING] = "homing",
+    };
+    if (mode == 255u) {
+        return "none"; /* a fault record's: no tick ran */
+    }
+    return mode < sizeof(names) / sizeof(names[0]) ? names[mode] : "unknown";
 }

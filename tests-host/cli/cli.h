@@ -41,6 +41,13 @@ bool cli_parse_initial_phi(const char *text, float deg[3]);
 /** Parse one finite number. */
 bool cli_parse_number(const char *text, float *value);
 
+/**
+ * The name of controller mode @p mode (enum ctl_mode): idle, hold, trajectory,
+ * velocity, stopping, homing; "none" for a fault record's 255 (no tick ran),
+ * "unknown" past the last.
+ */
+const char *cli_mode_name(unsigned mode);
+
 /** Subcommands: argc/argv after the subcommand name. Return a cli_exit code. */
 int cmd_dynamics(int argc, char **argv);
 int cmd_impulse(int argc, char **argv);

@@ -273,7 +273,8 @@ int cmd_hil(int argc, char **argv)
             cli_error("hil: step %u: %s", (unsigned)run.step, link.error);
             status = CLI_BAD_INPUT;
         } else if (res.homing_failed) {
-            cli_error("hil: step %ld: the board did not home (mode %d)", res.steps, res.final_mode);
+            cli_error("hil: step %ld: the board did not home (mode %s)", res.steps,
+                      cli_mode_name((unsigned)res.final_mode));
             status = CLI_BAD_INPUT;
         }
     }
@@ -357,9 +358,9 @@ int cmd_hil(int argc, char **argv)
                 /* The fault record the board reported after a reset. */
                 snprintf(extra + n, sizeof(extra) - (size_t)n,
                          " report_kind=%u report_crashed_boot=%u report_tick_step=%u "
-                         "report_tick_mode=%u report_main_stage=%u",
+                         "report_tick_mode=%s report_main_stage=%u",
                          (unsigned)report.kind, (unsigned)report.crashed_boot,
-                         (unsigned)report.tick_step, (unsigned)report.tick_mode,
+                         (unsigned)report.tick_step, cli_mode_name(report.tick_mode),
                          (unsigned)report.main_stage);
             }
         }

@@ -13,8 +13,34 @@
 #include <string.h>
 
 #include "cli.h"
+#include "hal.h"
 #include "hil.h"
 #include "hil_emu.h"
+
+/* The names of the bits set in @p bits (from @p names, bit 0 first), comma
+ * separated, into @p out; "none" for no bit, "bitN" for one without a name. */
+static const char *bit_names(uint32_t bits, const char *const *names, unsigned n, char *out,
+                             size_t size)
+{
+    size_t used = 0;
+    out[0] = '\0';
+    for (unsigned b = 0; b < 32u && used < size; b++) {
+        if ((bits & (1u << b)) != 0u) {
+            char unnamed[8];
+            snprintf(unnamed, sizeof(unnamed), "bit%u", b);
+            const int w = snprintf(out + used, size - used, "%s%s", used > 0 ? "," : "",
+                                   b < n ? names[b] : unnamed);
+            used += w > 0 ? (size_t)w : 0u;
+        }
+    }
+    return bits == 0u ? "none" : out;
+}
+
+/* HAL_RESET_* and HAL_BOARD_* (hal/hal.h), bit 0 first. */
+static const char *const reset_names[] = {"power", "pin", "software", "watchdog", "other"};
+static const char *const board_names[] = {"clock-hsi", "clock-no-pll", "tick-rate"};
+_Static_assert(HAL_RESET_OTHER == 1u << 4 && HAL_BOARD_TICK_RATE == 1u << 2,
+               "the name tables follow hal.h's bits");
 
 /* GET_INFO: its INFO, the FAULT_REPORT that follows while a fault is recorded,
  * the emulated chip's figures (@p emu, NULL on other boards) and, with
@@ -36,16 +62,21 @@ static int query(struct hil_link *link, struct hil_emu *emu, bool with_status)
         if (!link->have_fault_report) {
             (void)hil_link_wait(link, PROTO_FAULT_REPORT, &f);
         }
+        char resets[96], boards[96];
         printf("info: protocol=%u board=%s control_rate_hz=%u cpu_hz=%u param_hash=%08x "
-               "boot_count=%u reset_cause=0x%x board_faults=0x%x\n",
+               "boot_count=%u reset_cause=0x%x reset_cause_names=%s board_faults=0x%x "
+               "board_fault_names=%s\n",
                (unsigned)in.protocol_version, in.board == 2 ? "qemu" : "f407",
                (unsigned)in.control_rate_hz, (unsigned)in.cpu_hz, (unsigned)in.param_hash,
-               (unsigned)in.boot_count, (unsigned)in.reset_cause, (unsigned)in.board_faults);
+               (unsigned)in.boot_count, (unsigned)in.reset_cause,
+               bit_names(in.reset_cause, reset_names, 5u, resets, sizeof(resets)),
+               (unsigned)in.board_faults,
+               bit_names(in.board_faults, board_names, 3u, boards, sizeof(boards)));
         if (link->have_fault_report) {
             const struct proto_fault_report *r = &link->fault_report;
             printf("fault_report: boot_count=%u fault_count=%u exception=%u pc=0x%08x lr=0x%08x "
                    "xpsr=0x%08x cfsr=0x%08x hfsr=0x%08x mmfar=0x%08x bfar=0x%08x kind=%s "
-                   "kinds=0x%x crashed_boot=%u tick_step=%u tick_mode=%u main_stage=%u\n",
+                   "kinds=0x%x crashed_boot=%u tick_step=%u tick_mode=%s main_stage=%u\n",
                    (unsigned)r->boot_count, (unsigned)r->fault_count, (unsigned)r->exception,
                    (unsigned)r->pc, (unsigned)r->lr, (unsigned)r->xpsr, (unsigned)r->cfsr,
                    (unsigned)r->hfsr, (unsigned)r->mmfar, (unsigned)r->bfar,
@@ -53,7 +84,7 @@ static int query(struct hil_link *link, struct hil_emu *emu, bool with_status)
                    : r->kind == 2u ? "watchdog"
                                    : "unknown",
                    (unsigned)r->kinds, (unsigned)r->crashed_boot, (unsigned)r->tick_step,
-                   (unsigned)r->tick_mode, (unsigned)r->main_stage);
+                   cli_mode_name(r->tick_mode), (unsigned)r->main_stage);
         } else {
             printf("fault_report: none\n");
         }

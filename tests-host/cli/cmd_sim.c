@@ -252,14 +252,14 @@ int cmd_sim(int argc, char **argv)
     }
     printf("sim: rate_hz=%g mass_scale=%g saturated_steps=%ld max_residual_m_s=%.3g "
            "max_heading_mrad=%.3f final_pos_mm=%.4f final_speed_m_s=%.2g "
-           "final_steer_rate_rad_s=%.2g final_mode=%d homing_s=%.3f homing_phi_err_rad=%.2g "
+           "final_steer_rate_rad_s=%.2g final_mode=%s homing_s=%.3f homing_phi_err_rad=%.2g "
            "final_vx=%.5f final_vy=%.5f final_w=%.5f plant=%s rms_slip_m_s=%.3g "
            "max_slip_m_s=%.3g rms_residual_m_s=%.3g slip_detected_s=%.4f\n",
            (double)opt.rate_hz, (double)mass_scale, res.saturated_steps, res.max_residual_m_s,
            res.max_heading_mrad, res.final_pos_mm, res.final_speed_m_s, res.final_steer_rate_rad_s,
-           res.final_mode, res.homing_s, res.homing_phi_err_rad, res.final_nu[0], res.final_nu[1],
-           res.final_nu[2], simplant_kind_name(opt.plant_kind), res.rms_slip_m_s, res.max_slip_m_s,
-           res.rms_residual_m_s, res.slip_detected_s);
+           cli_mode_name((unsigned)res.final_mode), res.homing_s, res.homing_phi_err_rad,
+           res.final_nu[0], res.final_nu[1], res.final_nu[2], simplant_kind_name(opt.plant_kind),
+           res.rms_slip_m_s, res.max_slip_m_s, res.rms_residual_m_s, res.slip_detected_s);
     sim_print_result(&opt, &res, "");
     return CLI_OK;
 }

@@ -102,6 +102,42 @@ verdict "sim --help among other options: the usage" [ "$(echo "$out" | head -c 2
 out=$("$bin" --version 2>&1)
 verdict "--version: $out" sh -c 'echo "$1" | grep -Eq "^omnicaster git=([0-9a-f]{7,}|[^ ]+-g[0-9a-f]{7,}|unknown)(-dirty)? protocol=[0-9]+ log_format=[0-9]+$"' sh "$out"
 
+# --- every parameter key the documents name is one the parser takes ---
+# Named: the first column of each "| key |" table in docs/, each `KEY = NUMBER`
+# in docs/ and the README, each `word` on a line about the parameter file, and
+# the example files (read whole). The parser is asked (unknown key or not).
+docs=$(dirname "$0")/../../docs
+readme=$(dirname "$0")/../../README.md
+{
+    awk -F'|' '/^\| key \|/ { t = 1; next } t && /^\|/ { print $2; next } { t = 0 }' "$docs"/*.md |
+        tr ',' '\n' | sed 's/^ *//; s/ *$//' | grep -v '^---' |
+        sed -E 's/^([A-Za-z_]+)1\.\.3$/\11\n\12\n\13/'
+    grep -ho '`[A-Za-z_][A-Za-z0-9_]* = [-0-9.e+]*`' "$docs"/*.md "$readme" | tr -d '`' | cut -d ' ' -f 1
+    grep -hi 'parameter file' "$docs"/*.md "$readme" | grep -o '`[A-Za-z_][A-Za-z0-9_]*`' | tr -d '`'
+} | grep -v '^$' | sort -u >"$tmp/doc_keys"
+unknown=""
+for k in $(cat "$tmp/doc_keys"); do
+    printf '%s = 1\n' "$k" >"$tmp/key.params"
+    "$bin" dynamics --params "$tmp/key.params" </dev/null 2>&1 | grep -q "unknown key" && unknown="$unknown $k"
+done
+if [ "$(wc -l <"$tmp/doc_keys")" -lt 30 ]; then
+    bad "keys named in docs/: only $(wc -l <"$tmp/doc_keys") found (the tables are not read)"
+elif [ -n "$unknown" ]; then
+    bad "keys named in docs/ that the parser refuses:$unknown"
+else
+    ok "keys named in docs/: all $(wc -l <"$tmp/doc_keys") taken by the parser"
+fi
+# And the other way: every key the parser has is in docs/params.md's tables.
+undocumented=""
+for k in $(grep -o '{"[A-Za-z_0-9]*", \(ROBOT\|ACT\)(' "$src/params_file.c" | cut -d '"' -f 2); do
+    grep -qx -- "$k" "$tmp/doc_keys" || undocumented="$undocumented $k"
+done
+verdict "parser keys all documented${undocumented:+, not:$undocumented}" [ -z "$undocumented" ]
+for f in "$docs"/examples/*.params; do
+    printf '%s\n0,0,0,0,0,0,0,0,0\n' "$header" | "$bin" dynamics --params "$f" >/dev/null 2>"$tmp/err"
+    verdict "example $(basename "$f") read: $(head -c 200 "$tmp/err")" [ ! -s "$tmp/err" ]
+done
+
 # --- bad input: exit 2, one line, saying where ---
 expect_bad "no command" "no command" "$bin"
 expect_bad "unknown command" "unknown command 'fly'" "$bin" fly
@@ -220,5 +256,9 @@ if [ $? -ne 0 ] || ! tail -n 1 "$tmp/out" | grep -Eq '^result: trajectory=ellips
 else
     ok "sim short run: $(tail -n 1 "$tmp/out")"
 fi
+# The controller's mode by name: tracking at the end of the run, holding after a stop.
+verdict "sim final mode named: $(field final_mode "$(cat "$tmp/out")")" [ "$(field final_mode "$(cat "$tmp/out")")" = trajectory ]
+"$bin" sim --velocity 0.2,0,0 --stop-at 0.3 --duration 1.5 >"$tmp/out" 2>&1
+verdict "sim final mode after a stop: $(field final_mode "$(cat "$tmp/out")")" [ "$(field final_mode "$(cat "$tmp/out")")" = hold ]
 
 finish "cli: $lib_checks checks passed"

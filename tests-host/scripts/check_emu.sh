@@ -29,7 +29,7 @@ if [ "$(field sysclk_hz "$out")" = 168000000 ] && [ "$(field hclk_hz "$out")" = 
     [ "$(field pclk1_hz "$out")" = 42000000 ] && [ "$(field pclk2_hz "$out")" = 84000000 ] &&
     [ "$(field tim_apb1_hz "$out")" = 84000000 ] && [ "$(field tim_apb2_hz "$out")" = 168000000 ] &&
     [ "$(field cpu_hz "$out")" = 168000000 ] && [ "$(field board_faults "$out")" = 0x0 ] &&
-    echo "$out" | grep -q "fault_report: none"; then
+    [ "$(field board_fault_names "$out")" = none ] && [ "$(field reset_cause_names "$out")" = power ] && echo "$out" | grep -q "fault_report: none"; then
     ok "clock tree from the crystal: $(echo "$out" | grep '^emu:')"
 else
     bad "clock tree from the crystal: $out"
@@ -43,7 +43,8 @@ fi
 out=$("$bin" info --emulate "$elf" --hse fail 2>&1)
 bf=$(field board_faults "$out")
 if [ "$(field sysclk_hz "$out")" = 168000000 ] && [ -n "$bf" ] && [ $((bf & 1)) -ne 0 ] &&
-    [ $((bf & 2)) -eq 0 ] && [ "$(field tim_apb1_hz "$out")" = 84000000 ]; then
+    [ $((bf & 2)) -eq 0 ] && [ "$(field tim_apb1_hz "$out")" = 84000000 ] &&
+    [ "$(field board_fault_names "$out")" = clock-hsi ]; then
     ok "crystal failed: PLL from the HSI, HAL_BOARD_CLOCK_HSI reported: $(echo "$out" | grep '^emu:')"
 else
     bad "crystal failed: $out"
@@ -222,10 +223,10 @@ if [ -n "$eoff" ] && awk -v t="$eoff" 'BEGIN { exit !(t >= 0 && t < 2) }'; then
 else
     bad "tick-stall: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
 fi
-# The watchdog's record names where the hung boot was: the velocity mode (3),
+# The watchdog's record names where the hung boot was: the velocity mode,
 # the last tick's count, the main loop asleep (6) as the tick stopped.
 if [ "$(field report_kind "$out")" = 2 ] && [ "$(field report_crashed_boot "$out")" = 1 ] &&
-    [ "$(field report_tick_mode "$out")" = 3 ] && [ "$(field report_main_stage "$out")" = 6 ] &&
+    [ "$(field report_tick_mode "$out")" = velocity ] && [ "$(field report_main_stage "$out")" = 6 ] &&
     [ "$(field report_tick_step "$out")" -gt 400 ]; then
     ok "tick-stall: the watchdog record: boot 1, mode velocity, tick $(field report_tick_step "$out"), main loop stage 6 (asleep)"
 else

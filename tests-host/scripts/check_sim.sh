@@ -68,20 +68,20 @@ check mass_1.2 "rms <= 3 && max <= 8"
 # Four times faster than the motors can go: the command is scaled within the
 # duty limit, the robot falls behind, and the following error (over 20 mm for
 # 100 ms, docs/safety.md) comes before 2 s of persistent saturation would: a
-# controlled stop, then the motors off (mode 0) at rest.
+# controlled stop, then the motors off (mode idle) at rest.
 spawn saturation "$bin" sim --trajectory circle --period 15 --duration 40
 # A velocity setpoint beyond the motors, (1, 1, 2), no longer reaches the
 # controller: it is refused before the run (OVER_SPEED through the inverse
 # kinematics, check_cli.sh), so no steady velocity the board takes saturates.
 wait
-check saturation "sat > 1000 && duty <= 0.95 && speed < 0.01 && mode == 0" following-error
+check saturation "sat > 1000 && duty <= 0.95 && speed < 0.01 && mode == \"idle\"" following-error
 
-# A stop mid-lap: decelerates along the path, then holds (mode 1) at rest
+# A stop mid-lap: decelerates along the path, then holds (mode hold) at rest
 # with the steering still; realistic motors (rotor inertia, gear friction).
 spawn stop "$bin" sim --trajectory circle --stop-at 20 --duration 30
 spawn realistic "$bin" sim --trajectory circle --params docs/examples/realistic-motors.params
 wait
-check stop "max <= 3 && final <= 0.1 && speed <= 1e-4 && steer <= 1e-3 && mode == 1"
+check stop "max <= 3 && final <= 0.1 && speed <= 1e-4 && steer <= 1e-3 && mode == \"hold\""
 check realistic "rms <= 1 && max <= 3 && head <= 2"
 
 # Homing from steering angles the controller does not know: every caster
@@ -112,6 +112,6 @@ spawn vel_stop "$bin" sim --velocity 0.3,0.2,0.5 --duration 8 --stop-at 4
 wait
 check vel_aligned "max <= 3 && vy > 0.299 && vy < 0.301 && vx * vx < 1e-6 && w * w < 1e-6"
 check vel_turn "max <= 5 && (vx - 0.3) ^ 2 < 1e-5 && (vy - 0.2) ^ 2 < 1e-5 && (w - 0.5) ^ 2 < 1e-5"
-check vel_stop "speed <= 1e-4 && mode == 1"
+check vel_stop "speed <= 1e-4 && mode == \"hold\""
 
 finish "sim: $lib_checks closed-loop checks passed"
