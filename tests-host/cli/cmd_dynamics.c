@@ -6,6 +6,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "cli.h"
 #include "distribution.h"
@@ -139,6 +140,10 @@ int cmd_dynamics(int argc, char **argv)
         return CLI_BAD_INPUT;
     }
 
+    /* Into a pipe or a terminal each row goes out as it is made, so the tool
+     * streams; into a file stdio's buffering stands. */
+    struct stat out_stat;
+    const bool stream = fstat(fileno(stdout), &out_stat) != 0 || !S_ISREG(out_stat.st_mode);
     char buf[TEXTIO_LINE_MAX];
     long line_no = 0;
     bool have_header = false;
@@ -163,6 +168,9 @@ int cmd_dynamics(int argc, char **argv)
             }
             have_header = true;
             puts(out_header);
+            if (stream) {
+                fflush(stdout);
+            }
             continue;
         }
         char *fields[NIN];
@@ -197,6 +205,9 @@ int cmd_dynamics(int argc, char **argv)
             }
         }
         print_row(out);
+        if (stream) {
+            fflush(stdout);
+        }
     }
     if (!have_header) {
         cli_error("<stdin>:%ld: no header line (expected phi1,phi2,phi3,vx,vy,w,dvx,dvy,dw)",

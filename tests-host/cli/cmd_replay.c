@@ -39,7 +39,8 @@ int cmd_replay(int argc, char **argv)
     }
     printf("replay: steps=%ld mismatches=%ld", r.steps, r.mismatches);
     if (r.mismatches > 0) {
-        printf(" first_mismatch_step=%ld field=%s", r.first_mismatch_step, r.first_field);
+        printf(" first_mismatch_step=%ld field=%s %s", r.first_mismatch_step, r.first_field,
+               r.first_detail);
     }
     if (r.frames > 0) {
         printf(" frames=%ld", r.frames);

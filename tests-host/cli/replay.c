@@ -4,46 +4,80 @@
 #include <string.h>
 
 #include "app_config.h"
+#include "cli.h"
 #include "hil.h"
 #include "oclog.h"
 
-/* The first field of @p b that differs from @p a, bit for bit, or NULL. */
-static const char *first_difference(const struct ctl_outputs *a, const struct ctl_outputs *b)
+/* The element names of the compared float arrays. */
+static const char *const motors[] = {"drive1", "steer1", "drive2", "steer2"};
+static const char *const pose[] = {"x", "y", "beta"};
+static const char *const body[] = {"vx", "vy", "w"};
+static const char *const casters[] = {"caster1", "caster2", "caster3"};
+static const char *const wrench[] = {"fx", "fy", "mz"};
+static const char *const whole[] = {"value"};
+
+/*
+ * The first output of @p host that differs from the logged @p logged, bit
+ * for bit: its field's name, or NULL when none does; @p detail gets the
+ * element (motor, joint, axis), both values and host minus logged.
+ */
+static const char *first_difference(const struct ctl_outputs *logged,
+                                    const struct ctl_outputs *host, char *detail, size_t size)
 {
-    if (memcmp(a->duty, b->duty, sizeof(a->duty)) != 0) {
-        return "duty";
-    }
-    if (a->mode != b->mode) {
-        return "mode";
-    }
-    if (a->command_status != b->command_status) {
-        return "command_status";
-    }
-    if (a->status != b->status) {
-        return "status";
-    }
-    if (a->faults != b->faults) {
-        return "faults";
-    }
-    const struct ctl_telemetry *x = &a->telemetry;
-    const struct ctl_telemetry *y = &b->telemetry;
     static const struct {
         const char *name;
-        size_t offset, size;
-    } fields[] = {
-        {"pose_est", offsetof(struct ctl_telemetry, pose_est), sizeof(x->pose_est)},
-        {"pose_des", offsetof(struct ctl_telemetry, pose_des), sizeof(x->pose_des)},
-        {"nu_est", offsetof(struct ctl_telemetry, nu_est), sizeof(x->nu_est)},
-        {"phi_rad", offsetof(struct ctl_telemetry, phi_rad), sizeof(x->phi_rad)},
-        {"residual_m_s", offsetof(struct ctl_telemetry, residual_m_s), sizeof(x->residual_m_s)},
-        {"force", offsetof(struct ctl_telemetry, force), sizeof(x->force)},
-        {"torque_nm", offsetof(struct ctl_telemetry, torque_nm), sizeof(x->torque_nm)},
-        {"limit_scale", offsetof(struct ctl_telemetry, limit_scale), sizeof(x->limit_scale)},
+        size_t offset;
+        unsigned n;
+        const char *const *elements;
+    } floats[] = {
+        {"duty", offsetof(struct ctl_outputs, duty), 4u, motors},
+        {"pose_est", offsetof(struct ctl_outputs, telemetry.pose_est), 3u, pose},
+        {"pose_des", offsetof(struct ctl_outputs, telemetry.pose_des), 3u, pose},
+        {"nu_est", offsetof(struct ctl_outputs, telemetry.nu_est), 3u, body},
+        {"phi_rad", offsetof(struct ctl_outputs, telemetry.phi_rad), 3u, casters},
+        {"residual_m_s", offsetof(struct ctl_outputs, telemetry.residual_m_s), 1u, whole},
+        {"force", offsetof(struct ctl_outputs, telemetry.force), 3u, wrench},
+        {"torque_nm", offsetof(struct ctl_outputs, telemetry.torque_nm), 4u, motors},
+        {"limit_scale", offsetof(struct ctl_outputs, telemetry.limit_scale), 1u, whole},
     };
-    for (size_t i = 0; i < sizeof(fields) / sizeof(fields[0]); i++) {
-        if (memcmp((const char *)x + fields[i].offset, (const char *)y + fields[i].offset,
-                   fields[i].size) != 0) {
-            return fields[i].name;
+    static const struct {
+        const char *name;
+        size_t offset;
+        size_t size;
+    } words[] = {
+        {"command_status", offsetof(struct ctl_outputs, command_status), 1u},
+        {"status", offsetof(struct ctl_outputs, status), 4u},
+        {"faults", offsetof(struct ctl_outputs, faults), 4u},
+    };
+    for (size_t i = 0; i < sizeof(floats) / sizeof(floats[0]); i++) {
+        for (unsigned k = 0; k < floats[i].n; k++) {
+            const size_t at = floats[i].offset + k * sizeof(float);
+            if (memcmp((const char *)logged + at, (const char *)host + at, sizeof(float)) == 0) {
+                continue;
+            }
+            float a, b;
+            memcpy(&a, (const char *)logged + at, sizeof(a));
+            memcpy(&b, (const char *)host + at, sizeof(b));
+            snprintf(detail, size, "element=%s logged=%.9g host=%.9g difference=%.3g",
+                     floats[i].elements[k], (double)a, (double)b, (double)b - (double)a);
+            return floats[i].name;
+        }
+        if (i == 0u) {
+            /* The step's own words after its duties, as the firmware orders them. */
+            if (logged->mode != host->mode) {
+                snprintf(detail, size, "logged=%s host=%s", cli_mode_name(logged->mode),
+                         cli_mode_name(host->mode));
+                return "mode";
+            }
+            for (size_t w = 0; w < sizeof(words) / sizeof(words[0]); w++) {
+                uint32_t a = 0, b = 0;
+                memcpy(&a, (const char *)logged + words[w].offset, words[w].size);
+                memcpy(&b, (const char *)host + words[w].offset, words[w].size);
+                if (a != b) {
+                    snprintf(detail, size, "logged=0x%x host=0x%x", (unsigned)a, (unsigned)b);
+                    return words[w].name;
+                }
+            }
         }
     }
     return NULL;
@@ -144,11 +178,13 @@ int replay_stream(FILE *f, const char *path, struct replay_result *r)
         ctl_step(&ctl, &in, dt_s, &host);
         ctl_telemetry(&ctl, &host.telemetry);
         hil_output_to_ctl(&st.output, &logged);
-        const char *field = first_difference(&logged, &host);
+        char detail[sizeof(r->first_detail)];
+        const char *field = first_difference(&logged, &host, detail, sizeof(detail));
         if (field != NULL) {
             if (r->mismatches == 0) {
                 r->first_mismatch_step = (long)st.sample.step;
                 snprintf(r->first_field, sizeof(r->first_field), "%s", field);
+                memcpy(r->first_detail, detail, sizeof(detail));
             }
             r->mismatches++;
         }

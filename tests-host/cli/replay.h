@@ -14,6 +14,7 @@ struct replay_result {
     long mismatches;
     long first_mismatch_step; /**< -1: none */
     char first_field[48];     /**< the first field that differed there */
+    char first_detail[160];   /**< its element (motor, joint, axis), both values, difference */
     long frames;              /**< OCLOG_RECORD_FRAME records (a recorded telemetry stream) */
     long boots;               /**< OCLOG_RECORD_BOOT records: board resets within the run */
     bool truncated;           /**< the file ended inside a record: the prefix was replayed */

@@ -28,6 +28,18 @@ else
     ok "dynamics good input: header and 3 rows of 28 columns"
 fi
 
+# Into a pipe the rows stream: the first row is out while the input is still open
+# (3 s more); buffered, it would come only at the end.
+t=$({
+    printf '%s\n0,0,0,0,0,0,0,0,0\n' "$header"
+    sleep 3
+} | "$bin" dynamics | {
+    t0=$(date +%s)
+    head -n 2 >/dev/null
+    echo $(($(date +%s) - t0))
+})
+verdict "dynamics into a pipe: the first row after ${t} s of 3 (streams)" [ "$t" -lt 2 ]
+
 # At rest, the platform-only model's inertia is diag(5, 5, 0.025) and all else is zero.
 row=$(printf '%s\n0.3,0.2,0.1,0,0,0,0,0,0\n' "$header" | "$bin" dynamics --model platform | tail -n 1)
 verdict "dynamics --model platform at rest: $row" \
@@ -247,6 +259,23 @@ expect_bad "sim bad params" "$tmp/bad.params:2" "$bin" sim --trajectory circle -
 expect_bad "sim bad home" "--home takes yes or no" "$bin" sim --trajectory circle --home maybe
 expect_bad "sim bad initial phi" "--initial-phi takes three angles" "$bin" sim --trajectory circle --initial-phi 1,2
 expect_bad "sim unwritable out" "cannot write" "$bin" sim --trajectory circle --duration 0.01 --out /nonexistent/x.csv
+
+# replay --check names the motor, both values and their difference: the golden circle
+# with steering motor 1's duty of the first step set to 0.5 (bytes 148 + 4 of the file:
+# 64 header, 4 record head, 30 sample, 50 output before the duties) and the record's
+# CRC-32 (bytes 64-251, at 252) made anew; gzip's trailer carries that CRC of its input.
+logs=$(dirname "$0")/../logs
+cp "$logs/circle.oclog" "$tmp/mm.oclog"
+printf '\000\000\000\077' | dd of="$tmp/mm.oclog" bs=1 seek=152 conv=notrunc 2>/dev/null
+dd if="$tmp/mm.oclog" bs=1 skip=64 count=188 2>/dev/null | gzip -c | tail -c 8 | head -c 4 |
+    dd of="$tmp/mm.oclog" bs=1 seek=252 conv=notrunc 2>/dev/null
+out=$("$bin" replay "$tmp/mm.oclog" --check 2>&1)
+rc=$?
+if [ "$rc" -eq 1 ] && echo "$out" | grep -Eq '^replay: steps=2000 mismatches=1 first_mismatch_step=0 field=duty element=steer1 logged=0.5 host=-?[0-9.e+-]+ difference=-0.5$'; then
+    ok "replay --check, one duty changed: $out"
+else
+    bad "replay --check, one duty changed (exit $rc, want 1): $out"
+fi
 
 # A short closed loop through the command line: the result line and the CSV.
 "$bin" sim --trajectory ellipse --duration 0.5 --out "$tmp/sim.csv" >"$tmp/out" 2>"$tmp/err"
