@@ -101,3 +101,15 @@ const char *cli_mode_name(unsigned mode)
     }
     return mode < sizeof(names) / sizeof(names[0]) ? names[mode] : "unknown";
 }
+
+const char *cli_stage_name(unsigned stage)
+{
+    /* APP_STAGE_* (hal/app.h); 0 before app_init(). */
+    static const char *const names[] = {"none", "init", "rx", "frame", "send", "feed", "asleep"};
+    return stage < sizeof(names) / sizeof(names[0]) ? names[stage] : "unknown";
+}
+
+const char *cli_record_kind_name(unsigned kind)
+{
+    return kind == 1u ? "exception" : kind == 2u ? "watchdog" : "unknown";
+}

@@ -48,6 +48,16 @@ bool cli_parse_number(const char *text, float *value);
  */
 const char *cli_mode_name(unsigned mode);
 
+/**
+ * The name of the main loop's stage @p stage in a fault record (APP_STAGE_*,
+ * hal/app.h): init, rx, frame, send, feed, asleep; none for 0 (before
+ * app_init()), unknown past the last.
+ */
+const char *cli_stage_name(unsigned stage);
+
+/** The name of a fault record's kind: exception (1), watchdog (2), else unknown. */
+const char *cli_record_kind_name(unsigned kind);
+
 /** Subcommands: argc/argv after the subcommand name. Return a cli_exit code. */
 int cmd_dynamics(int argc, char **argv);
 int cmd_impulse(int argc, char **argv);

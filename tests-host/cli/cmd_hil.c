@@ -357,11 +357,11 @@ int cmd_hil(int argc, char **argv)
             if (report.kind != 0u && n < (int)sizeof(extra)) {
                 /* The fault record the board reported after a reset. */
                 snprintf(extra + n, sizeof(extra) - (size_t)n,
-                         " report_kind=%u report_crashed_boot=%u report_tick_step=%u "
-                         "report_tick_mode=%s report_main_stage=%u",
-                         (unsigned)report.kind, (unsigned)report.crashed_boot,
+                         " report_kind=%s report_crashed_boot=%u report_tick_step=%u "
+                         "report_tick_mode=%s report_main_stage=%s",
+                         cli_record_kind_name(report.kind), (unsigned)report.crashed_boot,
                          (unsigned)report.tick_step, cli_mode_name(report.tick_mode),
-                         (unsigned)report.main_stage);
+                         cli_stage_name(report.main_stage));
             }
         }
     } else {

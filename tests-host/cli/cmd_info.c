@@ -76,15 +76,13 @@ static int query(struct hil_link *link, struct hil_emu *emu, bool with_status)
             const struct proto_fault_report *r = &link->fault_report;
             printf("fault_report: boot_count=%u fault_count=%u exception=%u pc=0x%08x lr=0x%08x "
                    "xpsr=0x%08x cfsr=0x%08x hfsr=0x%08x mmfar=0x%08x bfar=0x%08x kind=%s "
-                   "kinds=0x%x crashed_boot=%u tick_step=%u tick_mode=%s main_stage=%u\n",
+                   "kinds=0x%x crashed_boot=%u tick_step=%u tick_mode=%s main_stage=%s\n",
                    (unsigned)r->boot_count, (unsigned)r->fault_count, (unsigned)r->exception,
                    (unsigned)r->pc, (unsigned)r->lr, (unsigned)r->xpsr, (unsigned)r->cfsr,
                    (unsigned)r->hfsr, (unsigned)r->mmfar, (unsigned)r->bfar,
-                   r->kind == 1u   ? "exception"
-                   : r->kind == 2u ? "watchdog"
-                                   : "unknown",
-                   (unsigned)r->kinds, (unsigned)r->crashed_boot, (unsigned)r->tick_step,
-                   cli_mode_name(r->tick_mode), (unsigned)r->main_stage);
+                   cli_record_kind_name(r->kind), (unsigned)r->kinds, (unsigned)r->crashed_boot,
+                   (unsigned)r->tick_step, cli_mode_name(r->tick_mode),
+                   cli_stage_name(r->main_stage));
         } else {
             printf("fault_report: none\n");
         }

@@ -224,9 +224,9 @@ else
     bad "tick-stall: enable_off_ms=${eoff:-none} (2 ms allowed): $out"
 fi
 # The watchdog's record names where the hung boot was: the velocity mode,
-# the last tick's count, the main loop asleep (6) as the tick stopped.
-if [ "$(field report_kind "$out")" = 2 ] && [ "$(field report_crashed_boot "$out")" = 1 ] &&
-    [ "$(field report_tick_mode "$out")" = velocity ] && [ "$(field report_main_stage "$out")" = 6 ] &&
+# the last tick's count, the main loop asleep as the tick stopped.
+if [ "$(field report_kind "$out")" = watchdog ] && [ "$(field report_crashed_boot "$out")" = 1 ] &&
+    [ "$(field report_tick_mode "$out")" = velocity ] && [ "$(field report_main_stage "$out")" = asleep ] &&
     [ "$(field report_tick_step "$out")" -gt 400 ]; then
     ok "tick-stall: the watchdog record: boot 1, mode velocity, tick $(field report_tick_step "$out"), main loop stage 6 (asleep)"
 else
