@@ -148,6 +148,11 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     if (options->csv != NULL) {
         csv_header(options->csv);
     }
+    /* The CSV's headings, all unwrapped (continuous from the start) as the
+     * plant's beta is: the controller's estimate and reference come wrapped
+     * to +-pi, and each step adds its wrapped change, so a heading error is
+     * a plain difference of columns. */
+    double beta_est_csv = 0.0, beta_des_csv = 0.0;
     double sum_pos2 = 0.0, sum_head2 = 0.0, sum_slip2 = 0.0, sum_res2 = 0.0;
     bool slip_injected = false;
     result->slip_detected_s = -1.0;
@@ -369,12 +374,18 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
             result->saturated_steps++;
         }
         if (options->csv != NULL) {
+            if (k == 0) {
+                beta_est_csv = (double)tm->pose_est[2];
+                beta_des_csv = (double)tm->pose_des[2];
+            }
+            beta_est_csv += remainder((double)tm->pose_est[2] - beta_est_csv, 2.0 * M_PI);
+            beta_des_csv += remainder((double)tm->pose_des[2] - beta_des_csv, 2.0 * M_PI);
             fprintf(options->csv,
                     "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.5f,%.5f,%.5f,%.5f,%.5f,"
                     "%.5f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.3g,%.4f,%u,%.6f,%.6f\n",
                     (double)k * (double)dt, x, y, beta, (double)tm->pose_est[0],
-                    (double)tm->pose_est[1], (double)tm->pose_est[2], (double)tm->pose_des[0],
-                    (double)tm->pose_des[1], (double)tm->pose_des[2], (double)tm->nu_est[0],
+                    (double)tm->pose_est[1], beta_est_csv, (double)tm->pose_des[0],
+                    (double)tm->pose_des[1], beta_des_csv, (double)tm->nu_est[0],
                     (double)tm->nu_est[1], (double)tm->nu_est[2], (double)tm->phi_rad[0],
                     (double)tm->phi_rad[1], (double)tm->phi_rad[2], (double)tm->torque_nm[0],
                     (double)tm->torque_nm[1], (double)tm->torque_nm[2], (double)tm->torque_nm[3],

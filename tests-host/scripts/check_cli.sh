@@ -277,6 +277,14 @@ else
     bad "replay --check, one duty changed (exit $rc, want 1): $out"
 fi
 
+# The CSV's headings share one convention, unwrapped: turning at 2 rad/s past pi, the
+# true heading against the estimate and the reference stays a plain difference.
+"$bin" sim --velocity 0,0,2 --duration 2.1 --rate 500 --out "$tmp/turn.csv" >/dev/null 2>&1
+verdict "sim --out headings unwrapped alike: $(awk -F, 'NR > 1 { a = $4 - $7; b = $4 - $10; if (a < 0) a = -a; if (b < 0) b = -b; if (a > ma) ma = a; if (b > mb) mb = b; t = $4 } END { print "beta_true " t ", max |true - est| " ma ", |true - des| " mb }' "$tmp/turn.csv")" \
+    awk -F, 'NR == 1 && ($4 != "beta_true_rad" || $7 != "beta_est_rad" || $10 != "beta_des_rad") { exit 1 }
+        NR > 1 { a = $4 - $7; b = $4 - $10; if (a < 0) a = -a; if (b < 0) b = -b; if (a > ma) ma = a; if (b > mb) mb = b; t = $4 }
+        END { exit !(NR == 1051 && t > 3.3 && ma < 0.5 && mb < 0.5) }' "$tmp/turn.csv"
+
 # A short closed loop through the command line: the result line and the CSV.
 "$bin" sim --trajectory ellipse --duration 0.5 --out "$tmp/sim.csv" >"$tmp/out" 2>"$tmp/err"
 if [ $? -ne 0 ] || ! tail -n 1 "$tmp/out" | grep -Eq '^result: trajectory=ellipse model=full rms_pos_mm=[0-9.]+ max_pos_mm=[0-9.]+ rms_heading_mrad=[0-9.]+ max_duty=[0-9.]+ steps=500 fault=none detect_ms=-1.0 zero_duty_ms=-1.0$' ||
