@@ -68,6 +68,7 @@ int cmd_hil(int argc, char **argv);
 int cmd_record(int argc, char **argv);
 int cmd_info(int argc, char **argv);
 int cmd_replay(int argc, char **argv);
+int cmd_export(int argc, char **argv);
 int cmd_paper(int argc, char **argv);
 int cmd_size(int argc, char **argv);
 

@@ -128,6 +128,15 @@ static const char usage_replay[] =
     "  for bit: replay: steps=N mismatches=M.\n"
     "  --check                exit 1 when M > 0\n";
 
+static const char usage_export[] =
+    "usage: omnicaster export LOG --csv FILE\n"
+    "  Every step of a .oclog as a CSV row: the sample (counts, index flags and counts),\n"
+    "  the command as applied, mode (by name), statuses and faults (hex), duties, pose\n"
+    "  estimate and reference, velocity, steering angles, residual, force, torques, limit\n"
+    "  scale and step cost; units in the column names, t_s = step / control rate. Frame\n"
+    "  and boot records are counted: export: steps=N frames=F boots=B columns=C.\n"
+    "  --csv FILE             where the rows go (required)\n";
+
 static const char usage_paper[] =
     "usage: omnicaster paper --out DIR [--resolution full|quick] [--params FILE] [--jobs N]\n"
     "  The paper's section 5 figures and three more (PNG, CSV, gnuplot) and DIR/index.md.\n"
@@ -160,6 +169,7 @@ const struct command commands[] = {
     {"info", cmd_info, "a board's identity and the fault record of a crashed boot", usage_info},
     {"replay", cmd_replay, "a log through the host's control step, compared bit for bit",
      usage_replay},
+    {"export", cmd_export, "a log's steps as CSV, named columns with units", usage_export},
     {"paper", cmd_paper, "the paper's section 5 figures (PNG, CSV) and DIR/index.md", usage_paper},
     {"size", cmd_size, "actuator sizing: torque, speed and power per driven joint", usage_size},
 };

@@ -285,6 +285,26 @@ verdict "sim --out headings unwrapped alike: $(awk -F, 'NR > 1 { a = $4 - $7; b 
         NR > 1 { a = $4 - $7; b = $4 - $10; if (a < 0) a = -a; if (b < 0) b = -b; if (a > ma) ma = a; if (b > mb) mb = b; t = $4 }
         END { exit !(NR == 1051 && t > 3.3 && ma < 0.5 && mb < 0.5) }' "$tmp/turn.csv"
 
+# export: every step of a log as a row of named columns; the changed duty above is in
+# its column at step 0, the golden's other rows as logged.
+out=$("$bin" export "$tmp/mm.oclog" --csv "$tmp/mm.csv" 2>&1)
+rc=$?
+duty=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "duty_steer1") c = i } NR == 2 { print $c }' "$tmp/mm.csv")
+if [ "$rc" -eq 0 ] && [ "$out" = "export: steps=2000 frames=0 boots=0 columns=58" ] &&
+    [ "$(wc -l <"$tmp/mm.csv")" -eq 2001 ] && [ "$(awk -F, '{ print NF }' "$tmp/mm.csv" | sort -u)" = 58 ] &&
+    [ "$(head -n 1 "$tmp/mm.csv" | cut -d , -f 1-3)" = "step,t_s,count_drive1" ] && [ "$duty" = 0.5 ] &&
+    [ "$(awk -F, 'NR == 3 { print $1 "," $2 "," $26 }' "$tmp/mm.csv")" = "1,0.001000,trajectory" ]; then
+    ok "export: $out, duty_steer1 at step 0 = $duty"
+else
+    bad "export (exit $rc): $out; duty_steer1 $duty; $(head -c 300 "$tmp/mm.csv")"
+fi
+expect_bad "export not a log" "export: $tmp/notelf: byte 0" "$bin" export "$tmp/notelf" --csv "$tmp/x.csv"
+expect_bad "export without --csv" "give LOG and --csv FILE" "$bin" export "$tmp/mm.oclog"
+head -c 3000 "$tmp/mm.oclog" >"$tmp/cut.oclog"
+expect_bad "export of a cut log" "record cut short" "$bin" export "$tmp/cut.oclog" --csv "$tmp/cut.csv"
+verdict "export of a cut log keeps the steps before the cut: $(($(wc -l <"$tmp/cut.csv") - 1))" \
+    [ "$(wc -l <"$tmp/cut.csv")" -eq $(((3000 - 64) / 192 + 1)) ]
+
 # A short closed loop through the command line: the result line and the CSV.
 "$bin" sim --trajectory ellipse --duration 0.5 --out "$tmp/sim.csv" >"$tmp/out" 2>"$tmp/err"
 if [ $? -ne 0 ] || ! tail -n 1 "$tmp/out" | grep -Eq '^result: trajectory=ellipse model=full rms_pos_mm=[0-9.]+ max_pos_mm=[0-9.]+ rms_heading_mrad=[0-9.]+ max_duty=[0-9.]+ steps=500 fault=none detect_ms=-1.0 zero_duty_ms=-1.0$' ||
