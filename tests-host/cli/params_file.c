@@ -125,15 +125,15 @@ static bool missing_wheel_inertia(const struct params_set *set, const long set_o
     const size_t r = key_at(ROBOT(r_m)), m = key_at(ROBOT(m_wheel_kg));
     const size_t axle = key_at(ROBOT(i_wheel_axle_kgm2)), z = key_at(ROBOT(i_wheel_z_kgm2));
     const size_t why = set_on_line[m] != 0 ? m : r;
-    if (set_on_line[why] == 0 || (set_on_line[axle] != 0 && set_on_line[z] != 0)) {
+    const bool have_axle = set_on_line[axle] != 0, have_z = set_on_line[z] != 0;
+    if (set_on_line[why] == 0 || (have_axle && have_z)) {
         return false;
     }
     const double mr2 =
         (double)set->robot.m_wheel_kg * (double)set->robot.r_m * (double)set->robot.r_m;
-    const char *missing = set_on_line[axle] == 0 && set_on_line[z] == 0
-                              ? "'I_wheel_axle' and 'I_wheel_z'"
-                          : set_on_line[axle] == 0 ? "'I_wheel_axle'"
-                                                   : "'I_wheel_z'";
+    const char *missing = have_z      ? "'I_wheel_axle'"
+                          : have_axle ? "'I_wheel_z'"
+                                      : "'I_wheel_axle' and 'I_wheel_z'";
     snprintf(err, err_size,
              "%s:%ld: '%s' set without %s (a uniform disc of this mass and radius: "
              "I_wheel_axle = m r^2/2 = %.4g, I_wheel_z = m r^2/4 = %.4g)",
