@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "hil.h"
@@ -246,6 +247,7 @@ int cmd_hil(int argc, char **argv)
         status = CLI_BAD_INPUT;
     } else {
         opt.rate_hz = (float)run.info.control_rate_hz;
+        opt.progress = isatty(STDERR_FILENO) != 0; /* quiet into a file or a pipe */
         opt.csv = csv;
         /* The emulated board's own pins, or HIL samples (QEMU, a device, or the
          * emulated board with --samples yes, its pins watched). */

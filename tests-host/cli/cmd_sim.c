@@ -6,6 +6,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "ctl_check.h"
@@ -236,6 +237,7 @@ int cmd_sim(int argc, char **argv)
             return CLI_BAD_INPUT;
         }
     }
+    opt.progress = isatty(STDERR_FILENO) != 0; /* quiet into a file or a pipe */
     struct sim_result res;
     const int rc = sim_run(&opt, &res);
     if (opt.csv != NULL && fclose(opt.csv) != 0) {

@@ -3,6 +3,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
 
 #include "ctl.h"
 #include "oracle_bridge.h"
@@ -41,6 +42,22 @@ void sim_scale_inertia(struct params_set *set, float factor)
     r->i_platform_z_kgm2 *= factor;
     set->act.motor_rotor_inertia_kgm2 *= factor;
     actuator_reflect_rotors(&set->act, r);
+}
+
+/* Wall-clock seconds (monotonic), for the progress line. */
+static double wall_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* The progress line on stderr, rewritten in place: simulated time of the run's. */
+static void show_progress(const char *command, double t_s, double duration_s, bool homing)
+{
+    fprintf(stderr, "\r%s: %.1f of %.1f s simulated%s", command, t_s, duration_s,
+            homing ? " (plus homing)" : "");
+    fflush(stderr);
 }
 
 static void csv_header(FILE *csv)
@@ -170,7 +187,14 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
     rng_seed(&noise, 20261212u);
     result->detect_ms = -1.0;
     result->zero_duty_ms = -1.0;
+    double progress_at_s = -1.0; /* wall time of the last progress line; < 0: none yet */
     for (long k = 0; k < steps + homing_steps; k++) {
+        if (options->progress && k % 256 == 0 &&
+            (progress_at_s < 0.0 || wall_s() - progress_at_s >= 0.5)) {
+            progress_at_s = wall_s();
+            show_progress(options->remote_step != NULL ? "hil" : "sim", (double)k * (double)dt,
+                          duration, options->home);
+        }
         if (options->wheel_slip_at_s > 0.0f && !slip_injected &&
             (double)k * (double)dt >= (double)options->wheel_slip_at_s) {
             simplant_set_wheel_friction(&plant, options->wheel_slip_wheel,
@@ -398,6 +422,9 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
             break;
         }
         result->steps = k + 1;
+    }
+    if (progress_at_s >= 0.0) {
+        fputs("\r\033[K", stderr); /* the line cleared: what follows starts clean */
     }
     if (inject_k >= 0 && last_driven_k < result->steps - 1) {
         result->zero_duty_ms = 1e3 * (double)(last_driven_k + 1 - inject_k) * (double)dt;

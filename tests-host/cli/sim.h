@@ -66,6 +66,7 @@ struct sim_options {
     int encoder_noise_counts; /**< > 0: each count jitters uniformly within +-N (seeded) */
     bool least_floor_force;   /**< the controller's null-space choice (ctl_config) */
     enum sim_inject inject;   /**< a fault injected at inject_at_s (docs/safety.md) */
+    bool progress; /**< a progress line on stderr twice a second (set when it is a terminal) */
     float inject_at_s;
 };
 

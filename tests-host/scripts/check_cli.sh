@@ -305,6 +305,14 @@ expect_bad "export of a cut log" "record cut short" "$bin" export "$tmp/cut.oclo
 verdict "export of a cut log keeps the steps before the cut: $(($(wc -l <"$tmp/cut.csv") - 1))" \
     [ "$(wc -l <"$tmp/cut.csv")" -eq $(((3000 - 64) / 192 + 1)) ]
 
+# Progress: a line on stderr rewritten in place when it is a terminal (script gives the
+# run one), nothing when it is not.
+script -qec "$bin sim --trajectory circle --duration 0.3 2>&1 >/dev/null" /dev/null >"$tmp/tty" 2>&1
+verdict "sim progress on a terminal: $(tr '\r\033' '|~' <"$tmp/tty" | head -c 120)" \
+    sh -c 'grep -q "sim: 0.0 of 0.3 s simulated" "$1" && [ "$(tail -c 4 "$1" | od -An -c | tr -d " ")" = "\\r033[K" ]' sh "$tmp/tty"
+"$bin" sim --trajectory circle --duration 0.3 >/dev/null 2>"$tmp/err"
+verdict "sim progress into a file: none ($(wc -c <"$tmp/err") bytes on stderr)" [ ! -s "$tmp/err" ]
+
 # A short closed loop through the command line: the result line and the CSV.
 "$bin" sim --trajectory ellipse --duration 0.5 --out "$tmp/sim.csv" >"$tmp/out" 2>"$tmp/err"
 if [ $? -ne 0 ] || ! tail -n 1 "$tmp/out" | grep -Eq '^result: trajectory=ellipse model=full rms_pos_mm=[0-9.]+ max_pos_mm=[0-9.]+ rms_heading_mrad=[0-9.]+ max_duty=[0-9.]+ steps=500 fault=none detect_ms=-1.0 zero_duty_ms=-1.0$' ||
