@@ -32,8 +32,31 @@ bool cli_parse_model(const char *text, bool *wheel_dynamics);
 /** Parse exactly @p n comma-separated finite numbers. */
 bool cli_parse_list(const char *text, float *values, int n);
 
+/**
+ * Parse --initial-phi's three steering angles, degrees, each in [-360, 360]
+ * (a turn either way covers every start). @return false otherwise.
+ */
+bool cli_parse_initial_phi(const char *text, float deg[3]);
+
 /** Parse one finite number. */
 bool cli_parse_number(const char *text, float *value);
+
+/**
+ * The name of controller mode @p mode (enum ctl_mode): idle, hold, trajectory,
+ * velocity, stopping, homing; "none" for a fault record's 255 (no tick ran),
+ * "unknown" past the last.
+ */
+const char *cli_mode_name(unsigned mode);
+
+/**
+ * The name of the main loop's stage @p stage in a fault record (APP_STAGE_*,
+ * hal/app.h): init, rx, frame, send, feed, asleep; none for 0 (before
+ * app_init()), unknown past the last.
+ */
+const char *cli_stage_name(unsigned stage);
+
+/** The name of a fault record's kind: exception (1), watchdog (2), else unknown. */
+const char *cli_record_kind_name(unsigned kind);
 
 /** Subcommands: argc/argv after the subcommand name. Return a cli_exit code. */
 int cmd_dynamics(int argc, char **argv);
@@ -45,6 +68,7 @@ int cmd_hil(int argc, char **argv);
 int cmd_record(int argc, char **argv);
 int cmd_info(int argc, char **argv);
 int cmd_replay(int argc, char **argv);
+int cmd_export(int argc, char **argv);
 int cmd_paper(int argc, char **argv);
 int cmd_size(int argc, char **argv);
 

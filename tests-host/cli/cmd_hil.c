@@ -1,9 +1,5 @@
 /*
- * omnicaster hil (--qemu ELF | --emulate ELF | --device DEV [--baud N])
- *                --trajectory circle|ellipse [--duration S] [--period S] [--stop-at S]
- *                [--inject KIND@S] [--lsi-hz N] [--host-latency-ms N]
- *                [--command-timeout-ms N] [--icount yes|no] [--plant exact|mujoco]
- *                [--csv FILE] --out LOG
+ * omnicaster hil: its options and usage text are in commands.c.
  * The simulated robot against the firmware: QEMU's netduinoplus2 board or a
  * real board in its hardware-in-the-loop mode, in lockstep over the link
  * (docs/pil.md); or the F407 image itself in the register-level emulator,
@@ -17,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "hil.h"
@@ -25,9 +22,7 @@
 
 static int usage_error(const char *what)
 {
-    cli_error("hil: %s (usage: hil --qemu ELF|--emulate ELF|--device DEV --trajectory "
-              "circle|ellipse|--velocity VX,VY,W --out LOG)",
-              what);
+    cli_error("hil: %s (omnicaster hil --help)", what);
     return CLI_BAD_INPUT;
 }
 
@@ -43,7 +38,7 @@ int cmd_hil(int argc, char **argv)
     const char *out_path = NULL, *csv_path = NULL;
     struct hil_target target;
     hil_target_default(&target);
-    bool icount = true, have_trajectory = false, home_given = false;
+    bool icount = true, have_trajectory = false, have_path = false, home_given = false;
     bool samples = false;      /* --emulate in HIL mode: HIL_START and samples over USART3 */
     uint32_t race_insns = 40u; /* estop-race: instructions into hal_motors_write */
     long enable_hold_us = -1;  /* the driver board's monostable; -1: the model's 1.5 ms */
@@ -74,6 +69,7 @@ int cmd_hil(int argc, char **argv)
             }
             opt.trajectory = strcmp(v, "circle") == 0 ? TRAJECTORY_CIRCLE : TRAJECTORY_ELLIPSE;
             have_trajectory = true;
+            have_path = true;
         } else if (strcmp(o, "--duration") == 0) {
             if (!parse_seconds(v, 0.001f, 3600.0f, &opt.duration_s)) {
                 return usage_error("--duration takes seconds in (0, 3600]");
@@ -90,8 +86,9 @@ int cmd_hil(int argc, char **argv)
             have_trajectory = true;
         } else if (strcmp(o, "--initial-phi") == 0) {
             float deg[3];
-            if (!cli_parse_list(v, deg, 3)) {
-                return usage_error("--initial-phi takes three angles in degrees, D1,D2,D3");
+            if (!cli_parse_initial_phi(v, deg)) {
+                return usage_error(
+                    "--initial-phi takes three angles in degrees, D1,D2,D3, each in [-360, 360]");
             }
             for (int k = 0; k < 3; k++) {
                 opt.initial_phi_rad[k] = (double)deg[k] * 0.017453292519943295;
@@ -169,9 +166,12 @@ int cmd_hil(int argc, char **argv)
         } else if (strcmp(o, "--out") == 0) {
             out_path = v;
         } else {
-            cli_error("hil: unknown option '%.64s'", o);
+            cli_error("hil: unknown option '%.64s' (omnicaster hil --help)", o);
             return CLI_BAD_INPUT;
         }
+    }
+    if (have_path && opt.velocity_mode) {
+        return usage_error("give --trajectory or --velocity, not both");
     }
     const int boards = (target.qemu_elf != NULL) + (target.device != NULL) + (emulate_elf != NULL);
     if (boards != 1) {
@@ -247,6 +247,7 @@ int cmd_hil(int argc, char **argv)
         status = CLI_BAD_INPUT;
     } else {
         opt.rate_hz = (float)run.info.control_rate_hz;
+        opt.progress = isatty(STDERR_FILENO) != 0; /* quiet into a file or a pipe */
         opt.csv = csv;
         /* The emulated board's own pins, or HIL samples (QEMU, a device, or the
          * emulated board with --samples yes, its pins watched). */
@@ -274,7 +275,8 @@ int cmd_hil(int argc, char **argv)
             cli_error("hil: step %u: %s", (unsigned)run.step, link.error);
             status = CLI_BAD_INPUT;
         } else if (res.homing_failed) {
-            cli_error("hil: step %ld: the board did not home (mode %d)", res.steps, res.final_mode);
+            cli_error("hil: step %ld: the board did not home (mode %s)", res.steps,
+                      cli_mode_name((unsigned)res.final_mode));
             status = CLI_BAD_INPUT;
         }
     }
@@ -357,11 +359,11 @@ int cmd_hil(int argc, char **argv)
             if (report.kind != 0u && n < (int)sizeof(extra)) {
                 /* The fault record the board reported after a reset. */
                 snprintf(extra + n, sizeof(extra) - (size_t)n,
-                         " report_kind=%u report_crashed_boot=%u report_tick_step=%u "
-                         "report_tick_mode=%u report_main_stage=%u",
-                         (unsigned)report.kind, (unsigned)report.crashed_boot,
-                         (unsigned)report.tick_step, (unsigned)report.tick_mode,
-                         (unsigned)report.main_stage);
+                         " report_kind=%s report_crashed_boot=%u report_tick_step=%u "
+                         "report_tick_mode=%s report_main_stage=%s",
+                         cli_record_kind_name(report.kind), (unsigned)report.crashed_boot,
+                         (unsigned)report.tick_step, cli_mode_name(report.tick_mode),
+                         cli_stage_name(report.main_stage));
             }
         }
     } else {

@@ -17,14 +17,14 @@ int cmd_replay(int argc, char **argv)
         if (strcmp(argv[i], "--check") == 0) {
             check = true;
         } else if (argv[i][0] == '-' || path != NULL) {
-            cli_error("replay: unexpected '%.64s' (usage: replay LOG [--check])", argv[i]);
+            cli_error("replay: unexpected '%.64s' (omnicaster replay --help)", argv[i]);
             return CLI_BAD_INPUT;
         } else {
             path = argv[i];
         }
     }
     if (path == NULL) {
-        cli_error("replay: no log given (usage: replay LOG [--check])");
+        cli_error("replay: no log given (omnicaster replay --help)");
         return CLI_BAD_INPUT;
     }
     struct replay_result r;
@@ -39,7 +39,8 @@ int cmd_replay(int argc, char **argv)
     }
     printf("replay: steps=%ld mismatches=%ld", r.steps, r.mismatches);
     if (r.mismatches > 0) {
-        printf(" first_mismatch_step=%ld field=%s", r.first_mismatch_step, r.first_field);
+        printf(" first_mismatch_step=%ld field=%s %s", r.first_mismatch_step, r.first_field,
+               r.first_detail);
     }
     if (r.frames > 0) {
         printf(" frames=%ld", r.frames);

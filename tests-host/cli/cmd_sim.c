@@ -1,14 +1,12 @@
 /*
- * omnicaster sim --trajectory circle|ellipse [--duration S] [--rate HZ]
- *                [--model full|platform] [--params FILE] [--out FILE.csv]
- *                [--mass-scale F] [--period S] [--stop-at S] [--home yes|no]
- *                [--initial-phi D1,D2,D3] [--velocity VX,VY,W] [--plant exact|mujoco]
- *                [--mujoco-step S] [--wheel-slip S[,WHEEL[,MU]]]
+ * omnicaster sim: its options and usage text are in commands.c.
  * The controller against the simulated robot from rest (steering homed):
  * the exact plant or the MuJoCo plant (docs/mujoco.md).
  */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "ctl_check.h"
@@ -38,7 +36,7 @@ int cmd_sim(int argc, char **argv)
     sim_options_default(&opt);
     const char *params_path = NULL;
     const char *out_path = NULL;
-    bool have_trajectory = false;
+    bool have_trajectory = false, have_path = false;
     float mass_scale = 1.0f;
     for (int i = 0; i < argc; i++) {
         const char *o = argv[i];
@@ -58,6 +56,7 @@ int cmd_sim(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
             have_trajectory = true;
+            have_path = true;
         } else if (strcmp(o, "--duration") == 0) {
             if (!cli_parse_number(v, &opt.duration_s) || opt.duration_s <= 0.0f ||
                 opt.duration_s > 3600.0f) {
@@ -85,8 +84,10 @@ int cmd_sim(int argc, char **argv)
             have_trajectory = true;
         } else if (strcmp(o, "--initial-phi") == 0) {
             float deg[3];
-            if (!cli_parse_list(v, deg, 3)) {
-                cli_error("sim: --initial-phi takes three angles in degrees, D1,D2,D3: '%.64s'", v);
+            if (!cli_parse_initial_phi(v, deg)) {
+                cli_error("sim: --initial-phi takes three angles in degrees, D1,D2,D3, each in "
+                          "[-360, 360]: '%.64s'",
+                          v);
                 return CLI_BAD_INPUT;
             }
             for (int k = 0; k < 3; k++) {
@@ -160,12 +161,7 @@ int cmd_sim(int argc, char **argv)
                 return CLI_BAD_INPUT;
             }
         } else {
-            cli_error("sim: unknown option '%.64s' (usage: omnicaster sim --trajectory "
-                      "circle|ellipse [--duration S] [--rate HZ] [--model full|platform] "
-                      "[--params FILE] [--out FILE.csv] [--mass-scale F] [--period S] [--stop-at "
-                      "S] [--home yes|no] [--plant exact|mujoco] [--mujoco-step S] [--wheel-slip "
-                      "S[,WHEEL[,MU]]])",
-                      o);
+            cli_error("sim: unknown option '%.64s' (omnicaster sim --help)", o);
             return CLI_BAD_INPUT;
         }
     }
@@ -173,8 +169,13 @@ int cmd_sim(int argc, char **argv)
         cli_error("sim: --trajectory circle|ellipse or --velocity VX,VY,W is required");
         return CLI_BAD_INPUT;
     }
+    if (have_path && opt.velocity_mode) {
+        cli_error("sim: give --trajectory or --velocity, not both (a run follows a path or a "
+                  "velocity setpoint)");
+        return CLI_BAD_INPUT;
+    }
     if (params_path != NULL) {
-        char err[256];
+        char err[512];
         if (params_file_load(params_path, &opt.plant, err, sizeof(err)) != 0) {
             cli_error("%s", err);
             return CLI_BAD_INPUT;
@@ -203,6 +204,19 @@ int cmd_sim(int argc, char **argv)
                           names[motor], (double)rate, (double)limit);
                 return CLI_BAD_INPUT;
             }
+            static const char *const axes[] = {"vx", "vy", "w"};
+            static const char *const units[] = {"m/s", "m/s", "rad/s"};
+            for (int a = 0; a < 3 && check == CTL_CHECK_BAD_VALUE; a++) {
+                const float vmax = config.velocity_limits.vel_max[a];
+                if (!(fabsf(opt.velocity[a]) <= vmax)) {
+                    cli_error("sim: --velocity %g,%g,%g refused: BAD_FIELD (%s = %g %s, its limit "
+                              "+-%g %s)",
+                              (double)opt.velocity[0], (double)opt.velocity[1],
+                              (double)opt.velocity[2], axes[a], (double)opt.velocity[a], units[a],
+                              (double)vmax, units[a]);
+                    return CLI_BAD_INPUT;
+                }
+            }
             if (check != CTL_CHECK_OK) {
                 cli_error("sim: --velocity %g,%g,%g refused: BAD_FIELD (beyond the per-axis "
                           "limits or not finite)",
@@ -223,6 +237,7 @@ int cmd_sim(int argc, char **argv)
             return CLI_BAD_INPUT;
         }
     }
+    opt.progress = isatty(STDERR_FILENO) != 0; /* quiet into a file or a pipe */
     struct sim_result res;
     const int rc = sim_run(&opt, &res);
     if (opt.csv != NULL && fclose(opt.csv) != 0) {
@@ -239,14 +254,14 @@ int cmd_sim(int argc, char **argv)
     }
     printf("sim: rate_hz=%g mass_scale=%g saturated_steps=%ld max_residual_m_s=%.3g "
            "max_heading_mrad=%.3f final_pos_mm=%.4f final_speed_m_s=%.2g "
-           "final_steer_rate_rad_s=%.2g final_mode=%d homing_s=%.3f homing_phi_err_rad=%.2g "
+           "final_steer_rate_rad_s=%.2g final_mode=%s homing_s=%.3f homing_phi_err_rad=%.2g "
            "final_vx=%.5f final_vy=%.5f final_w=%.5f plant=%s rms_slip_m_s=%.3g "
            "max_slip_m_s=%.3g rms_residual_m_s=%.3g slip_detected_s=%.4f\n",
            (double)opt.rate_hz, (double)mass_scale, res.saturated_steps, res.max_residual_m_s,
            res.max_heading_mrad, res.final_pos_mm, res.final_speed_m_s, res.final_steer_rate_rad_s,
-           res.final_mode, res.homing_s, res.homing_phi_err_rad, res.final_nu[0], res.final_nu[1],
-           res.final_nu[2], simplant_kind_name(opt.plant_kind), res.rms_slip_m_s, res.max_slip_m_s,
-           res.rms_residual_m_s, res.slip_detected_s);
+           cli_mode_name((unsigned)res.final_mode), res.homing_s, res.homing_phi_err_rad,
+           res.final_nu[0], res.final_nu[1], res.final_nu[2], simplant_kind_name(opt.plant_kind),
+           res.rms_slip_m_s, res.max_slip_m_s, res.rms_residual_m_s, res.slip_detected_s);
     sim_print_result(&opt, &res, "");
     return CLI_OK;
 }
