@@ -283,8 +283,9 @@ int sim_run(const struct sim_options *options, struct sim_result *result)
                 break;
             }
         }
-        if (options->stop_at_s > 0.0f && in.command.kind != CTL_CMD_STOP &&
-            (double)k * (double)dt >= (double)options->stop_at_s) {
+        /* --stop-at counts from the lap's start, as --duration does: after homing. */
+        if (options->stop_at_s > 0.0f && tracking && in.command.kind != CTL_CMD_STOP &&
+            (double)(k - homing_steps) * (double)dt >= (double)options->stop_at_s) {
             in.command.seq++;
             in.command.kind = CTL_CMD_STOP;
         }
