@@ -64,9 +64,10 @@ bool actuator_params_check(const struct actuator_params *params, int *bad_field)
             return false;
         }
     }
-    /* Counts must be a whole number that keeps a joint revolution within int32. */
+    /* Counts must be a whole number that keeps a joint revolution within int32;
+     * the bound first, so that the whole-number test converts only a value in range. */
     const float cpr = params->counts_per_motor_rev;
-    if (cpr != (float)(int32_t)cpr || cpr > 65536.0f) {
+    if (cpr > 65536.0f || cpr != (float)(int32_t)cpr) {
         *bad_field = (int)(&params->counts_per_motor_rev - f);
         return false;
     }

@@ -106,6 +106,7 @@ static void errors_name_the_line(void **state)
         {"p = 0.03\n", "t.params:1: 'p': p must lie between 0 and d"},
         {"bus_voltage = 0\n", "t.params:1: 'bus_voltage': out of range"},
         {"counts_per_motor_rev = 1000.5\n", "t.params:1: 'counts_per_motor_rev': out of range"},
+        {"counts_per_motor_rev = 9e9\n", "t.params:1: 'counts_per_motor_rev': out of range"},
         {"duty_max = 1\n", "t.params:1: 'duty_max': out of range"},
         {"drive_coulomb = -0.1\n", "t.params:1: 'drive_coulomb': out of range"},
         {"m_platform = 1e39\n", "t.params:1: 'm_platform' needs a finite number"},
